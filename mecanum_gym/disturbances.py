@@ -1,0 +1,216 @@
+"""External disturbance torques ``tau_d`` on the wheels, as small composable objects.
+
+The plant is ``M qddot + D qdot = u - tau_d``: a positive disturbance opposes a positive torque.
+A scenario holds a tuple of disturbances; their torques add up. Each acts on the wheels listed in
+``wheels`` (numbered 1 to 4 as in eq. (5); default all four) and only for ``start <= t <= end``.
+
+================  ===============================================================================
+name              torque on each listed wheel, N m
+================  ===============================================================================
+``sine``          ``amplitude * sin(angular_frequency * t + phase)``; the paper's
+                  ``delta(t) = 2 sin(t)`` on ``10 <= t <= 16`` is :func:`paper_disturbance`.
+``step``          ``amplitude`` from ``start`` on (until ``end``).
+``impulse``       ``amplitude`` during ``[time, time + duration]``: a short rectangular pulse.
+``square_wave``   ``amplitude * sign(sin(angular_frequency * t + phase))``, a periodic square wave.
+``white_noise``   Gaussian, standard deviation ``std``, independent per wheel, drawn once per
+                  control period and held (band-limited white noise, as Simulink's block).
+================  ===============================================================================
+
+Any number may be given as ``[low, high]`` to draw it at every reset.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mecanum_gym import kernel
+from mecanum_gym.specs import Named, Range, build, draw
+
+__all__ = [
+    "DISTURBANCES",
+    "Disturbance",
+    "Impulse",
+    "Sine",
+    "SquareWave",
+    "Step",
+    "WhiteNoise",
+    "encode_disturbances",
+    "make_disturbances",
+    "paper_disturbance",
+]
+
+Number = float | Range
+
+
+@dataclass(frozen=True)
+class Disturbance(Named):
+    """Base class: one disturbance torque term."""
+
+    kind: ClassVar[int]
+    not_numbers: ClassVar[frozenset[str]] = frozenset({"wheels"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        wheels = self.wheels  # type: ignore[attr-defined]
+        if isinstance(wheels, str):
+            if wheels != "all":
+                raise ValueError(f"{self.name}.wheels must be 'all' or a list of 1..4, got {wheels!r}")
+            wheels = (1, 2, 3, 4)
+        wheels = tuple(wheels)
+        if not wheels or any(w not in (1, 2, 3, 4) for w in wheels) or len(set(wheels)) != len(wheels):
+            raise ValueError(f"{self.name}.wheels must be distinct wheel numbers 1..4, got {wheels!r}")
+        object.__setattr__(self, "wheels", wheels)
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        """``(amplitude, angular_frequency, phase, start, end)`` of the kernel row."""
+        raise NotImplementedError
+
+    def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The kernel row of this disturbance, drawing any ranges from ``rng``."""
+        row = np.zeros(kernel.DIST_COLS)
+        row[0] = self.kind
+        row[1:6] = self._row(rng)
+        for wheel in self.wheels:  # type: ignore[attr-defined]
+            row[5 + wheel] = 1.0
+        return row
+
+
+@dataclass(frozen=True)
+class Sine(Disturbance):
+    """``amplitude * sin(angular_frequency * t + phase)`` for ``start <= t <= end``."""
+
+    name: ClassVar[str] = "sine"
+    kind: ClassVar[int] = kernel.DIST_SINE
+    signed: ClassVar[frozenset[str]] = frozenset({"amplitude", "phase", "angular_frequency"})
+    amplitude: Number = 2.0
+    angular_frequency: Number = 1.0
+    phase: Number = 0.0
+    start: Number = 0.0
+    end: Number = math.inf
+    wheels: Sequence[int] | str = "all"
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        return (
+            draw(self.amplitude, rng),
+            draw(self.angular_frequency, rng),
+            draw(self.phase, rng),
+            draw(self.start, rng),
+            draw(self.end, rng),
+        )
+
+
+@dataclass(frozen=True)
+class Step(Disturbance):
+    """A constant ``amplitude`` for ``start <= t <= end``."""
+
+    name: ClassVar[str] = "step"
+    kind: ClassVar[int] = kernel.DIST_RECT
+    signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
+    amplitude: Number = 2.0
+    start: Number = 10.0
+    end: Number = math.inf
+    wheels: Sequence[int] | str = "all"
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        return (draw(self.amplitude, rng), 0.0, 0.0, draw(self.start, rng), draw(self.end, rng))
+
+
+@dataclass(frozen=True)
+class Impulse(Disturbance):
+    """A rectangular pulse of ``amplitude`` during ``[time, time + duration]``."""
+
+    name: ClassVar[str] = "impulse"
+    kind: ClassVar[int] = kernel.DIST_RECT
+    signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
+    amplitude: Number = 20.0
+    time: Number = 10.0
+    duration: Number = 0.05
+    wheels: Sequence[int] | str = "all"
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        start = draw(self.time, rng)
+        return (draw(self.amplitude, rng), 0.0, 0.0, start, start + draw(self.duration, rng))
+
+
+@dataclass(frozen=True)
+class SquareWave(Disturbance):
+    """``amplitude * sign(sin(angular_frequency * t + phase))`` for ``start <= t <= end``."""
+
+    name: ClassVar[str] = "square_wave"
+    kind: ClassVar[int] = kernel.DIST_SQUARE_WAVE
+    signed: ClassVar[frozenset[str]] = frozenset({"amplitude", "phase", "angular_frequency"})
+    amplitude: Number = 1.0
+    angular_frequency: Number = 1.0
+    phase: Number = 0.0
+    start: Number = 0.0
+    end: Number = math.inf
+    wheels: Sequence[int] | str = "all"
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        return (
+            draw(self.amplitude, rng),
+            draw(self.angular_frequency, rng),
+            draw(self.phase, rng),
+            draw(self.start, rng),
+            draw(self.end, rng),
+        )
+
+
+@dataclass(frozen=True)
+class WhiteNoise(Disturbance):
+    """Gaussian torque of standard deviation ``std``, held over each control period."""
+
+    name: ClassVar[str] = "white_noise"
+    kind: ClassVar[int] = kernel.DIST_WHITE_NOISE
+    std: Number = 0.5
+    start: Number = 0.0
+    end: Number = math.inf
+    wheels: Sequence[int] | str = "all"
+
+    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+        return (draw(self.std, rng), 0.0, 0.0, draw(self.start, rng), draw(self.end, rng))
+
+
+DISTURBANCES: dict[str, type[Disturbance]] = {
+    cls.name: cls for cls in (Sine, Step, Impulse, SquareWave, WhiteNoise)
+}
+
+
+def paper_disturbance() -> Sine:
+    """The paper's ``delta(t) = 2 sin(t)`` for ``10 <= t <= 16`` s, on every wheel (N m)."""
+    return Sine(amplitude=2.0, angular_frequency=1.0, phase=0.0, start=10.0, end=16.0)
+
+
+def make_disturbances(spec: Any) -> tuple[Disturbance, ...]:
+    """Disturbances from a name, a mapping, an instance, or a list of these (their torques add up).
+
+    ``None`` gives none; ``"paper"`` gives :func:`paper_disturbance`.
+
+    :raises ValueError: unknown name or field, or an invalid value.
+    """
+    if spec is None:
+        return ()
+    if isinstance(spec, (str, dict, Disturbance)):
+        spec = [spec]
+    if not isinstance(spec, Iterable):
+        raise ValueError(f"disturbances must be a name, a mapping or a list of them, got {spec!r}")
+    return tuple(
+        paper_disturbance() if item == "paper" else build(item, DISTURBANCES, "disturbance") for item in spec
+    )
+
+
+def encode_disturbances(disturbances: Sequence[Disturbance], rng: np.random.Generator) -> NDArray[np.float64]:
+    """The kernel table, shape ``(max(1, len(disturbances)), DIST_COLS)``.
+
+    An empty scenario gets one inert row.
+    """
+    table = np.zeros((max(1, len(disturbances)), kernel.DIST_COLS))
+    for k, disturbance in enumerate(disturbances):
+        table[k] = disturbance.encode(rng)
+    return table

@@ -1,0 +1,244 @@
+"""``MecanumTrack-v0``: trajectory tracking with a four-Mecanum-wheel robot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from mecanum_gym.observation import observation_space
+from mecanum_gym.robot import RobotParams
+from mecanum_gym.scenarios import Scenario, make_scenario
+from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+
+__all__ = ["ControlInterface", "MecanumTrackEnv", "split_kwargs"]
+
+_CONFIG_KEYS = {
+    "control_period", "physics_substeps", "error_bound", "reward_position_scale",
+    "reward_heading_scale", "reward_effort_weight", "reward_rate_weight",
+}  # fmt: skip
+
+
+def split_kwargs(
+    scenario: str | dict[str, Any] | Scenario, kwargs: dict[str, Any]
+) -> tuple[Scenario, SimulationConfig]:
+    """Split the env's keyword arguments into the scenario (with its overrides) and the config.
+
+    :raises ValueError: an unknown argument, scenario or field.
+    """
+    config = SimulationConfig(**{k: v for k, v in kwargs.items() if k in _CONFIG_KEYS})
+    overrides = {k: v for k, v in kwargs.items() if k not in _CONFIG_KEYS}
+    return make_scenario(scenario, **overrides), config
+
+
+class ControlInterface:
+    """What a controller may know of an env (single or vector) besides the observation."""
+
+    scenario: Scenario
+    config: SimulationConfig
+
+    @property
+    def nominal_robot(self) -> RobotParams:
+        """The nominal robot parameters: all that a controller may know of the plant."""
+        return self.scenario.robot
+
+    @property
+    def torque_limit(self) -> float:
+        """N m that the action 1.0 maps to."""
+        return self.scenario.torque_limit
+
+    @property
+    def control_period(self) -> float:
+        """S between two actions."""
+        return self.config.control_period
+
+
+class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """## Description
+
+    A four-Mecanum-wheel omnidirectional robot (Lagrangian wheel dynamics of eqs. (5)-(11) of
+    "Design of Adaptive Sliding Mode Controller for Four-Mecanum Wheel Mobile Robot", 2018) must
+    follow a reference trajectory in the plane, despite a true plant that differs from the nominal
+    model and external torque disturbances on the wheels. The agent sets the four wheel torques.
+
+    The true plant is ``M qddot + D qdot = u - tau_d``, with ``M`` derived from the kinetic energy;
+    the pose follows ``pdot = Rot(phi) F qdot``. It is integrated with RK4 under a zero-order hold
+    on the torque (``physics_substeps`` steps per control period).
+
+    ## Action Space
+
+    ``Box(-1, 1, (4,), float32)``: the torque on wheels 1 to 4 divided by the scenario's
+    ``torque_limit`` (N m). Finite actions outside ``[-1, 1]`` are clipped (``info["saturated"]``
+    tells); a wrong shape, NaN or infinity raises ``ValueError``.
+
+    ## Observation Space
+
+    ``Box((15,), float32)``; errors are reference minus measured, world frame.
+
+    | Num | Observation                           | Min          | Max         | Unit    |
+    |-----|---------------------------------------|--------------|-------------|---------|
+    | 0   | x error ``x_d - x``                   | -error_bound | error_bound | m       |
+    | 1   | y error ``y_d - y``                   | -error_bound | error_bound | m       |
+    | 2   | heading error, wrapped                | -pi          | pi          | rad     |
+    | 3   | cos of the measured heading           | -1           | 1           |         |
+    | 4   | sin of the measured heading           | -1           | 1           |         |
+    | 5   | reference velocity x                  | -Inf         | Inf         | m/s     |
+    | 6   | reference velocity y                  | -Inf         | Inf         | m/s     |
+    | 7   | reference heading rate                | -Inf         | Inf         | rad/s   |
+    | 8   | reference acceleration x              | -Inf         | Inf         | m/s^2   |
+    | 9   | reference acceleration y              | -Inf         | Inf         | m/s^2   |
+    | 10  | reference heading acceleration        | -Inf         | Inf         | rad/s^2 |
+    | 11  | wheel speed 1 times 0.05              | -Inf         | Inf         | rad/s   |
+    | 12  | wheel speed 2 times 0.05              | -Inf         | Inf         | rad/s   |
+    | 13  | wheel speed 3 times 0.05              | -Inf         | Inf         | rad/s   |
+    | 14  | wheel speed 4 times 0.05              | -Inf         | Inf         | rad/s   |
+
+    The reference entries are those at the time of the observation; sensor noise, if the scenario
+    has any, is on the measured pose and wheel speeds. ``mecanum_gym.observation.decode`` returns
+    the entries in physical units.
+
+    ## Rewards
+
+    ``r = exp(-(e_p / sigma_p)^2 - (e_phi / sigma_phi)^2) - c_u mean(a^2) - c_du mean((a - a_prev)^2)``
+    with ``e_p`` the true position error (m), ``e_phi`` the heading error (rad) and ``a`` the clipped
+    action. Defaults: ``sigma_p = 0.1`` m, ``sigma_phi = 0.1`` rad, ``c_u = 0.05``, ``c_du = 0``.
+    The tracking term is in ``(0, 1]``, so leaving the error bound early loses reward.
+
+    ## Starting State
+
+    At rest at the reference pose at ``t = 0`` plus the scenario's ``initial_offset`` (``paper``:
+    ``(0, 1, 0)``, 1 m from the circle) plus a uniform draw in ``+-initial_offset_range``. The
+    true robot, the trajectory's and the disturbances' random parts are drawn at each reset from
+    ``np_random``. ``reset(options=...)`` accepts ``initial_pose`` (x, y, phi) and ``robot`` (a
+    mapping of true parameter values, e.g. ``{"mass": 130}``) to override the draws.
+
+    ## Episode End
+
+    - Truncation: at the scenario's ``duration`` (``paper``: 30 s, 3000 steps at 10 ms).
+    - Termination: the true position error exceeds ``error_bound`` (3 m), or the state stops being
+      finite (the last finite state is kept); ``info["termination_reason"]`` says which.
+
+    ## Info
+
+    At reset and every step, physical units, float64: ``time`` (s), ``pose`` (x, y, phi),
+    ``reference`` (x_d, y_d, phi_d), ``wheel_speeds`` (rad/s), ``torque`` (applied over the last
+    step, after saturation, N m), ``disturbance`` (its mean over the last step, N m), ``saturated``
+    (an action entry was clipped).
+
+    ## Arguments
+
+    | Argument               | Default    | Meaning                                              |
+    |------------------------|------------|------------------------------------------------------|
+    | scenario               | "paper"    | preset name, mapping or ``Scenario``                 |
+    | control_period         | 0.01       | s between actions                                    |
+    | physics_substeps       | 2          | RK4 steps per control period                         |
+    | error_bound            | 3.0        | m, termination bound                                 |
+    | reward_position_scale  | 0.1        | ``sigma_p``, m                                       |
+    | reward_heading_scale   | 0.1        | ``sigma_phi``, rad                                   |
+    | reward_effort_weight   | 0.05       | ``c_u``                                              |
+    | reward_rate_weight     | 0.0        | ``c_du``                                             |
+    | render_mode            | None       | ``"rgb_array"`` or ``"human"``                       |
+
+    Any field of ``mecanum_gym.Scenario`` (``trajectory``, ``disturbances``, ``uncertainty``,
+    ``sensor_noise``, ``robot``, ``torque_limit``, ``duration``, ``initial_offset``,
+    ``initial_offset_range``) may be given too and replaces the preset's:
+
+    ```python
+    import gymnasium as gym
+    import mecanum_gym
+    env = gym.make("MecanumTrack-v0", scenario="paper", trajectory="figure_eight",
+                   uncertainty={"mass": 1.5}, control_period=0.001)
+    ```
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(
+        self,
+        scenario: str | dict[str, Any] | Scenario = "paper",
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.scenario, self.config = split_kwargs(scenario, kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.sim = BatchSimulator(self.scenario, self.config, 1)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self.observation_space = observation_space(self.config.error_bound)
+        self.metadata = {
+            **self.metadata,
+            "render_fps": round(min(50.0, 1.0 / self.config.control_period)),
+        }
+        self._action = np.zeros((1, 4))
+        self._renderer: Any = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        self.sim.load([0], [self.scenario.draw(self.np_random, options)])
+        info = self.sim.info(0)
+        if self.render_mode is not None:
+            if self._renderer is None:
+                from mecanum_gym.rendering import Renderer
+
+                self._renderer = Renderer(self.scenario, self.config)
+            self._renderer.reset(info)
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.obs[0].copy(), info
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action)
+        if action.shape != (4,):
+            raise ValueError(
+                f"action must have shape (4,) (four normalised wheel torques), got {action.shape}"
+            )
+        if not np.issubdtype(action.dtype, np.number) or np.issubdtype(action.dtype, np.complexfloating):
+            raise ValueError(f"action must be real numbers, got dtype {action.dtype}")
+        self._action[0] = action
+        self.sim.step(self._action)
+        info = self.sim.info(0)
+        if self._renderer is not None:
+            self._renderer.record(info)
+        if self.render_mode == "human":
+            self.render()
+        return (
+            self.sim.obs[0].copy(),
+            float(self.sim.reward[0]),
+            bool(self.sim.terminated[0]),
+            bool(self.sim.truncated[0]),
+            info,
+        )
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; "
+                'use gym.make("MecanumTrack-v0", render_mode="rgb_array")'
+            )
+            return None
+        if self._renderer is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        frame = self._renderer.frame()
+        if self.render_mode == "human":
+            self._renderer.show(frame, self.metadata["render_fps"])
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

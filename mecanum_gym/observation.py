@@ -1,0 +1,100 @@
+"""The observation vector: its layout, scales and bounds, and its decoding to physical units.
+
+The observation is float32, 15 entries, everything a tracking controller needs and nothing of the
+simulator's private state. Errors are "reference minus measured", in the world frame.
+
+===  ==============  ==========================================  ======  =====================
+idx  name            meaning                                     unit    bounds
+===  ==============  ==========================================  ======  =====================
+0    ``err_x``       ``x_d - x``                                 m       ``+-error_bound``
+1    ``err_y``       ``y_d - y``                                 m       ``+-error_bound``
+2    ``err_phi``     ``phi_d - phi`` wrapped to ``[-pi, pi)``    rad     ``+-pi``
+3    ``cos_phi``     cosine of the measured heading              1       ``[-1, 1]``
+4    ``sin_phi``     sine of the measured heading                1       ``[-1, 1]``
+5    ``ref_vx``      reference world velocity, x                 m/s     unbounded
+6    ``ref_vy``      reference world velocity, y                 m/s     unbounded
+7    ``ref_w``       reference heading rate                      rad/s   unbounded
+8    ``ref_ax``      reference world acceleration, x             m/s^2   unbounded
+9    ``ref_ay``      reference world acceleration, y             m/s^2   unbounded
+10   ``ref_alpha``   reference heading acceleration              rad/s^2 unbounded
+11   ``wheel_1``     measured wheel speed 1 times ``0.05``       rad/s   unbounded
+12   ``wheel_2``     measured wheel speed 2 times ``0.05``       rad/s   unbounded
+13   ``wheel_3``     measured wheel speed 3 times ``0.05``       rad/s   unbounded
+14   ``wheel_4``     measured wheel speed 4 times ``0.05``       rad/s   unbounded
+===  ==============  ==========================================  ======  =====================
+
+The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE` (20 rad/s, 1.8 m/s of rolling, becomes
+1.0) so that every entry is of order one for a learning agent; :func:`decode` undoes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+__all__ = [
+    "OBSERVATION_NAMES",
+    "OBS_SIZE",
+    "WHEEL_SPEED_SCALE",
+    "DecodedObservation",
+    "decode",
+    "observation_space",
+]
+
+OBSERVATION_NAMES: tuple[str, ...] = (
+    "err_x", "err_y", "err_phi", "cos_phi", "sin_phi",
+    "ref_vx", "ref_vy", "ref_w", "ref_ax", "ref_ay", "ref_alpha",
+    "wheel_1", "wheel_2", "wheel_3", "wheel_4",
+)  # fmt: skip
+OBS_SIZE = len(OBSERVATION_NAMES)
+WHEEL_SPEED_SCALE = 0.05
+
+
+def observation_space(error_bound: float) -> spaces.Box:
+    """The float32 Box of the table above."""
+    high = np.full(OBS_SIZE, np.inf, dtype=np.float32)
+    high[0:2] = error_bound
+    high[2] = math.pi
+    high[3:5] = 1.0
+    return spaces.Box(-high, high, dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class DecodedObservation:
+    """A batch of observations in physical units (float64); each field has a leading batch axis.
+
+    :param pose_error: ``(B, 3)``, ``(x_d - x, y_d - y, phi_d - phi)``, m and rad, world frame.
+    :param heading: ``(B,)``, measured heading ``phi``, rad.
+    :param ref_velocity: ``(B, 3)``, reference world rates, m/s and rad/s.
+    :param ref_acceleration: ``(B, 3)``, reference world accelerations.
+    :param wheel_speeds: ``(B, 4)``, rad/s.
+    """
+
+    pose_error: NDArray[np.float64]
+    heading: NDArray[np.float64]
+    ref_velocity: NDArray[np.float64]
+    ref_acceleration: NDArray[np.float64]
+    wheel_speeds: NDArray[np.float64]
+
+
+def decode(obs: NDArray[np.floating]) -> DecodedObservation:
+    """Physical quantities from observations of shape ``(15,)`` or ``(B, 15)``.
+
+    :raises ValueError: the last axis is not of size 15.
+    """
+    obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+    if obs.ndim != 2 or obs.shape[-1] != OBS_SIZE:
+        raise ValueError(
+            f"expected observations of shape (15,) or (B, 15) (MecanumTrack-v0 layout), got {obs.shape}"
+        )
+    return DecodedObservation(
+        pose_error=obs[:, 0:3],
+        heading=np.arctan2(obs[:, 4], obs[:, 3]),
+        ref_velocity=obs[:, 5:8],
+        ref_acceleration=obs[:, 8:11],
+        wheel_speeds=obs[:, 11:15] / WHEEL_SPEED_SCALE,
+    )

@@ -1,0 +1,154 @@
+"""The four-Mecanum-wheel robot: parameters, kinematics and the inertia matrix.
+
+Conventions (eqs. (5)-(7) of the paper, see ``shared/paper/NOTES.md``):
+
+- pose ``p = (x, y, phi)`` in the world frame, body velocity ``v = (vx, vy, w)`` in the robot frame,
+  wheel speeds ``qdot = (w1, w2, w3, w4)``;
+- inverse kinematics ``qdot = J v`` with ``J = (1/R) [[-1, 1, k], [1, 1, -k], [-1, 1, -k], [1, 1, k]]``
+  and ``k = L + W``; forward kinematics ``v = F qdot`` with ``F J = I``;
+- with every wheel turning forward the robot moves along its own ``+y``.
+
+The inertia matrix is derived from the kinetic energy (7) through ``F``,
+``M = m (Fx^T Fx + Fy^T Fy) + Iz Fw^T Fw + Iw I``. The matrix printed in the paper is the same
+one with wheels 3 and 4 swapped (another wheel numbering than that of its eqs. (5)-(6)); this module
+uses the one consistent with the kinematics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "RobotParams",
+    "body_to_world",
+    "forward_kinematics_matrix",
+    "inertia_matrix",
+    "inverse_kinematics_matrix",
+    "kinetic_energy",
+]
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Physical parameters of the robot; the defaults are those of the paper's section 4.
+
+    :param mass: total mass ``m`` of the robot, kg (the paper's "M0 = 98 kg").
+    :param yaw_inertia: moment of inertia ``Iz`` of the body about the vertical axis, kg m^2.
+    :param wheel_inertia: moment of inertia ``Iw`` of one wheel about its axle, kg m^2.
+    :param friction: viscous friction ``D`` of each wheel, N m s/rad.
+    :param wheel_radius: wheel radius ``R``, m.
+    :param half_length: ``L``, distance from the centre to the wheel axles along the robot's y, m.
+    :param half_width: ``W``, distance from the centre to the wheel planes along the robot's x, m.
+    """
+
+    mass: float = 98.0
+    yaw_inertia: float = 4.1
+    wheel_inertia: float = 0.029
+    friction: float = 0.4
+    wheel_radius: float = 0.09
+    half_length: float = 0.52
+    half_width: float = 0.36
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
+                raise ValueError(f"RobotParams.{field.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"RobotParams.{field.name} must be finite, got {value!r}")
+            object.__setattr__(self, field.name, float(value))
+            if field.name == "friction":
+                if value < 0.0:
+                    raise ValueError(f"RobotParams.friction must be >= 0, got {value!r}")
+            elif value <= 0.0:
+                raise ValueError(f"RobotParams.{field.name} must be > 0, got {value!r}")
+
+    @property
+    def lever(self) -> float:
+        """``k = L + W``, the lever arm of a wheel's rolling direction about the centre, m."""
+        return self.half_length + self.half_width
+
+    def replace(self, **changes: float) -> RobotParams:
+        """Return a copy with some fields changed (validated again)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ValueError(
+                f"unknown robot parameter(s) {sorted(unknown)}; known: {[f.name for f in fields(self)]}"
+            )
+        return RobotParams(**{**asdict(self), **changes})
+
+    def to_dict(self) -> dict[str, float]:
+        """The parameters as a plain dict (for YAML, JSON and ``info``)."""
+        return asdict(self)
+
+
+def inverse_kinematics_matrix(params: RobotParams) -> NDArray[np.float64]:
+    """``J`` (4 x 3) of eq. (5): wheel speeds from the body velocity, ``qdot = J v``."""
+    k = params.lever
+    return (
+        np.array([[-1.0, 1.0, k], [1.0, 1.0, -k], [-1.0, 1.0, -k], [1.0, 1.0, k]], dtype=np.float64)
+        / params.wheel_radius
+    )
+
+
+def forward_kinematics_matrix(params: RobotParams) -> NDArray[np.float64]:
+    """``F`` (3 x 4) of eq. (6): body velocity from the wheel speeds, ``v = F qdot``."""
+    c = 1.0 / params.lever
+    return (params.wheel_radius / 4.0) * np.array(
+        [[-1.0, 1.0, -1.0, 1.0], [1.0, 1.0, 1.0, 1.0], [c, -c, -c, c]], dtype=np.float64
+    )
+
+
+def inertia_matrix(params: RobotParams) -> NDArray[np.float64]:
+    """The 4 x 4 wheel-space inertia matrix ``M`` derived from the kinetic energy (7).
+
+    ``M = m (Fx^T Fx + Fy^T Fy) + Iz Fw^T Fw + Iw I`` where ``Fx, Fy, Fw`` are the rows of ``F``.
+    In closed form, with ``A = m R^2 / 8``, ``B = Iz R^2 / (16 k^2)``, ``C = A + B + Iw`` and
+    ``D' = A - B``, ``M = [[C, -B, D', B], [-B, C, B, D'], [D', B, C, -B], [B, D', -B, C]]``.
+    """
+    f = forward_kinematics_matrix(params)
+    fx, fy, fw = f[0:1], f[1:2], f[2:3]
+    return (
+        params.mass * (fx.T @ fx + fy.T @ fy)
+        + params.yaw_inertia * (fw.T @ fw)
+        + params.wheel_inertia * np.eye(4)
+    )
+
+
+def kinetic_energy(params: RobotParams, wheel_speeds: ArrayLike) -> NDArray[np.float64]:
+    """Kinetic energy of eq. (7), ``m (vx^2 + vy^2) / 2 + Iz w^2 / 2 + Iw sum(qdot_i^2) / 2``, J.
+
+    Computed from the body velocity, independently of :func:`inertia_matrix`.
+
+    :param params: the robot.
+    :param wheel_speeds: wheel speeds, shape ``(..., 4)``, rad/s.
+    :return: the energy, shape ``(...)``.
+    """
+    qdot = np.asarray(wheel_speeds, dtype=np.float64)
+    v = qdot @ forward_kinematics_matrix(params).T
+    return 0.5 * (
+        params.mass * (v[..., 0] ** 2 + v[..., 1] ** 2)
+        + params.yaw_inertia * v[..., 2] ** 2
+        + params.wheel_inertia * np.sum(qdot**2, axis=-1)
+    )
+
+
+def body_to_world(phi: ArrayLike) -> NDArray[np.float64]:
+    """``Rot(phi)`` (shape ``(..., 3, 3)``): world rates from body rates, ``pdot = Rot(phi) v``.
+
+    It rotates ``(vx, vy)`` by ``phi`` and leaves ``w`` alone; its transpose maps a world-frame
+    command into the robot frame.
+    """
+    phi = np.asarray(phi, dtype=np.float64)
+    c, s = np.cos(phi), np.sin(phi)
+    rot = np.zeros((*phi.shape, 3, 3))
+    rot[..., 0, 0] = c
+    rot[..., 0, 1] = -s
+    rot[..., 1, 0] = s
+    rot[..., 1, 1] = c
+    rot[..., 2, 2] = 1.0
+    return rot

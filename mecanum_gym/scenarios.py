@@ -1,0 +1,312 @@
+"""Scenarios: everything a user varies about an experiment, as one object made from plain data.
+
+A :class:`Scenario` bundles the reference trajectory, the disturbances, the plant uncertainty, the
+sensor noise, the torque limit, the episode length and the initial pose. :meth:`Scenario.draw`
+turns it into the concrete arrays of one episode, drawing every random part from one generator.
+
+Named presets (:data:`PRESETS`):
+
+=================  =================================================================================
+name               what it is
+=================  =================================================================================
+``paper``          the paper's section 4: circle ``r = 2 m``, ``w = 0.25 rad/s``, start 1 m inside
+                   it at ``(0, 1, 0)``, ``delta(t) = 2 sin(t)`` N m on every wheel for
+                   ``10 <= t <= 16`` s, exact model, 30 s, torque limit 30 N m.
+``nominal``        the paper's robot and circle with no disturbance, no uncertainty, no noise and
+                   a torque limit (1000 N m) that the paper's gains never reach.
+``randomized``     for robustness studies: a random smooth curve, true mass, inertias, friction and
+                   wheel radius drawn around the nominal ones, a random windowed sine and white
+                   noise on the wheels, sensor noise and a random initial offset.
+``heavy_payload``  ``paper`` with a true mass and yaw inertia 1.5 times what the model knows.
+``high_friction``  ``paper`` with five times the nominal wheel friction.
+``figure_eight``   ``paper``'s disturbance on a figure-eight path.
+``square``         ``paper``'s disturbance on a square path with sharp corners.
+=================  =================================================================================
+
+The default torque limit, 30 N m a wheel, is what a 98 kg platform with four geared 400 W motors
+could give (about 15 m/s^2 of forward acceleration, far above what tracking needs). The paper shows
+no limit; the ``nominal`` preset keeps it out of the way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
+from mecanum_gym.robot import RobotParams
+from mecanum_gym.specs import check_value, to_spec
+from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
+from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
+
+__all__ = ["PRESETS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario"]
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of the Gaussian noise on the measurements (0: none).
+
+    :param position: on the measured x and y, m.
+    :param heading: on the measured heading, rad.
+    :param wheel_speed: on each measured wheel speed, rad/s.
+    """
+
+    position: float = 0.0
+    heading: float = 0.0
+    wheel_speed: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = check_value(getattr(self, f.name), f"sensor_noise.{f.name}")
+            if isinstance(value, tuple) or not math.isfinite(value):
+                raise ValueError(f"sensor_noise.{f.name} must be a finite number >= 0")
+            object.__setattr__(self, f.name, value)
+
+
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """The concrete parameters of one episode, as drawn by :meth:`Scenario.draw`.
+
+    :param robot: the true robot parameters.
+    :param trajectory: the kernel row of the reference trajectory.
+    :param disturbances: the kernel table of the disturbances.
+    :param initial_pose: ``(x, y, phi)`` at ``t = 0`` (the robot starts at rest).
+    :param noise_key: key of the counter-based generator of in-episode noise.
+    """
+
+    robot: RobotParams
+    trajectory: NDArray[np.float64]
+    disturbances: NDArray[np.float64]
+    initial_pose: NDArray[np.float64]
+    noise_key: int
+
+
+def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
+        raise ValueError(f"{where} must be three numbers (x, y, phi), got {value!r}")
+    out = tuple(
+        check_value(v, f"{where}[{i}]", signed=not nonnegative, allow_range=False)
+        for i, v in enumerate(value)
+    )
+    if not all(math.isfinite(v) for v in out):  # type: ignore[arg-type]
+        raise ValueError(f"{where} must be finite, got {value!r}")
+    return out  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: reference, plant, disturbances, noise, limits and start.
+
+    :param name: a label.
+    :param trajectory: the reference trajectory.
+    :param disturbances: disturbance torques (summed).
+    :param robot: the nominal robot, the only one controllers know.
+    :param uncertainty: factors from the nominal to the true robot.
+    :param sensor_noise: measurement noise.
+    :param torque_limit: actuator saturation per wheel, N m; the action 1.0 maps to it.
+    :param duration: episode length, s (truncation).
+    :param initial_offset: initial pose minus the reference pose at ``t = 0``.
+    :param initial_offset_range: half-widths of a uniform random addition to ``initial_offset``.
+    :param description: one line for tables and plots.
+    """
+
+    name: str = "custom"
+    trajectory: Trajectory = field(default_factory=lambda: make_trajectory("circle"))
+    disturbances: tuple[Disturbance, ...] = ()
+    robot: RobotParams = field(default_factory=RobotParams)
+    uncertainty: ParameterUncertainty = field(default_factory=ParameterUncertainty)
+    sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    torque_limit: float = 30.0
+    duration: float = 30.0
+    initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    initial_offset_range: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "trajectory", make_trajectory(self.trajectory))
+        object.__setattr__(self, "disturbances", make_disturbances(self.disturbances))
+        object.__setattr__(self, "uncertainty", make_uncertainty(self.uncertainty))
+        robot = self.robot
+        if isinstance(robot, Mapping):
+            robot = RobotParams().replace(**robot)
+        if not isinstance(robot, RobotParams):
+            raise ValueError(f"robot must be RobotParams or a mapping, got {robot!r}")
+        object.__setattr__(self, "robot", robot)
+        noise = self.sensor_noise
+        if isinstance(noise, Mapping):
+            unknown = set(noise) - {f.name for f in fields(SensorNoise)}
+            if unknown:
+                raise ValueError(f"unknown sensor_noise field(s) {sorted(unknown)}")
+            noise = SensorNoise(**noise)
+        if not isinstance(noise, SensorNoise):
+            raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
+        object.__setattr__(self, "sensor_noise", noise)
+        for name in ("torque_limit", "duration"):
+            value = check_value(getattr(self, name), name, allow_range=False)
+            if not (0.0 < value < math.inf):  # type: ignore[operator]
+                raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "initial_offset", _vector3(self.initial_offset, "initial_offset"))
+        object.__setattr__(
+            self,
+            "initial_offset_range",
+            _vector3(self.initial_offset_range, "initial_offset_range", nonnegative=True),
+        )
+
+    def with_overrides(self, **overrides: Any) -> Scenario:
+        """A copy with some fields replaced; values may be plain data.
+
+        :raises ValueError: unknown field.
+        """
+        known = {f.name for f in fields(self)}
+        unknown = set(overrides) - known
+        if unknown:
+            raise ValueError(f"unknown scenario field(s) {sorted(unknown)}; known: {sorted(known)}")
+        return replace(self, **overrides)
+
+    def draw(self, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> EpisodeDraw:
+        """Draw one episode.
+
+        The order of the draws is fixed: true robot, trajectory, disturbances, initial offset,
+        noise key.
+
+        :param rng: the env's ``np_random``.
+        :param options: ``reset`` options: ``initial_pose`` (x, y, phi) replaces the drawn start;
+            ``robot`` (a mapping of true parameter values) replaces the drawn true robot.
+        :raises ValueError: an unknown option or an invalid value.
+        """
+        options = dict(options or {})
+        unknown = set(options) - {"initial_pose", "robot"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; known: ['initial_pose', 'robot']")
+        robot = self.uncertainty.sample(self.robot, rng)
+        trajectory = self.trajectory.encode(rng)
+        disturbances = encode_disturbances(self.disturbances, rng)
+        offset = np.asarray(self.initial_offset) + rng.uniform(-1.0, 1.0, 3) * np.asarray(
+            self.initial_offset_range
+        )
+        noise_key = int(rng.integers(0, 2**63 - 1))
+        start, _, _ = evaluate_row(trajectory, [0.0])
+        pose = start[0] + offset
+        if options.get("initial_pose") is not None:
+            pose = np.asarray(_vector3(options["initial_pose"], "options['initial_pose']"))
+        if options.get("robot") is not None:
+            if not isinstance(options["robot"], Mapping):
+                raise ValueError("options['robot'] must be a mapping of parameter values")
+            robot = robot.replace(**options["robot"])
+        return EpisodeDraw(robot, trajectory, disturbances, pose.astype(np.float64), noise_key)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (YAML/JSON); :func:`make_scenario` reads it back."""
+        return {
+            "name": self.name,
+            "trajectory": to_spec(self.trajectory),
+            "disturbances": [to_spec(d) for d in self.disturbances],
+            "robot": self.robot.to_dict(),
+            "uncertainty": self.uncertainty.to_dict(),
+            "sensor_noise": {f.name: getattr(self.sensor_noise, f.name) for f in fields(SensorNoise)},
+            "torque_limit": self.torque_limit,
+            "duration": self.duration,
+            "initial_offset": list(self.initial_offset),
+            "initial_offset_range": list(self.initial_offset_range),
+            "description": self.description,
+        }
+
+
+def _paper(**changes: Any) -> Scenario:
+    base = Scenario(
+        name="paper",
+        trajectory=make_trajectory("circle"),
+        disturbances=make_disturbances("paper"),
+        description="paper section 4: circle, 1 m start error, 2 sin(t) N m on 10-16 s",
+    )
+    return replace(base, **changes)
+
+
+PRESETS: dict[str, Scenario] = {
+    "paper": _paper(),
+    "nominal": _paper(
+        name="nominal",
+        disturbances=(),
+        torque_limit=1000.0,
+        description="paper robot and circle, no disturbance, no uncertainty, no limit reached",
+    ),
+    "randomized": Scenario(
+        name="randomized",
+        trajectory=make_trajectory("random"),
+        disturbances=make_disturbances(
+            [
+                {
+                    "name": "sine",
+                    "amplitude": [0.0, 3.0],
+                    "angular_frequency": [0.5, 3.0],
+                    "phase": [0.0, 6.283185307179586],
+                    "start": [5.0, 15.0],
+                    "end": [15.0, 25.0],
+                },
+                {"name": "white_noise", "std": [0.0, 0.5]},
+            ]
+        ),
+        uncertainty=ParameterUncertainty(
+            mass=(0.8, 1.6),
+            yaw_inertia=(0.8, 1.6),
+            wheel_inertia=(0.8, 1.25),
+            friction=(0.5, 3.0),
+            wheel_radius=(0.97, 1.03),
+        ),
+        sensor_noise=SensorNoise(position=0.002, heading=0.002, wheel_speed=0.05),
+        initial_offset=(0.0, 0.0, 0.0),
+        initial_offset_range=(0.3, 0.3, 0.2),
+        description="random curve, random plant, disturbance and start, sensor noise",
+    ),
+    "heavy_payload": _paper(
+        name="heavy_payload",
+        uncertainty=ParameterUncertainty(mass=1.5, yaw_inertia=1.5),
+        description="paper with 1.5x the mass and yaw inertia the model knows",
+    ),
+    "high_friction": _paper(
+        name="high_friction",
+        uncertainty=ParameterUncertainty(friction=5.0),
+        description="paper with 5x the nominal wheel friction",
+    ),
+    "figure_eight": _paper(
+        name="figure_eight",
+        trajectory=make_trajectory("figure_eight"),
+        initial_offset=(0.0, 0.0, 0.0),
+        description="paper disturbance on a figure-eight path",
+    ),
+    "square": _paper(
+        name="square",
+        trajectory=make_trajectory("square"),
+        initial_offset=(0.0, 0.0, 0.0),
+        description="paper disturbance on a square path with sharp corners",
+    ),
+}
+
+
+def make_scenario(spec: Any = "paper", **overrides: Any) -> Scenario:
+    """A scenario from a preset name, a mapping or an instance, with optional field overrides.
+
+    A mapping is ``{"base": "paper", "torque_limit": 50}`` or a full :meth:`Scenario.to_dict`.
+
+    :raises ValueError: unknown preset name or field.
+    """
+    if isinstance(spec, str):
+        if spec not in PRESETS:
+            raise ValueError(f"unknown scenario {spec!r}; known: {sorted(PRESETS)}")
+        scenario = PRESETS[spec]
+    elif isinstance(spec, Scenario):
+        scenario = spec
+    elif isinstance(spec, Mapping):
+        values = dict(spec)
+        base = values.pop("base", None)
+        scenario = make_scenario(base) if base is not None else Scenario()
+        scenario = scenario.with_overrides(**values)
+    else:
+        raise ValueError(f"a scenario is a preset name, a mapping or a Scenario, got {spec!r}")
+    return scenario.with_overrides(**overrides) if overrides else scenario

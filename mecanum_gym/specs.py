@@ -1,0 +1,107 @@
+"""Named parameter objects built from plain data (a name and keyword values, as YAML gives them).
+
+Trajectories and disturbances are small frozen dataclasses with a class-level ``name``. Any float
+field may be given as a pair ``[low, high]``: it is then drawn uniformly at every reset from the
+env's ``np_random``, in field order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+
+__all__ = ["Named", "Range", "build", "check_value", "draw", "to_spec"]
+
+Range = tuple[float, float]
+"""A ``(low, high)`` pair drawn uniformly at each reset."""
+
+T = TypeVar("T", bound="Named")
+
+
+class Named:
+    """Base of the named parameter objects; subclasses are frozen dataclasses."""
+
+    name: ClassVar[str]
+    #: Fields that may be negative (all other numbers must be >= 0).
+    signed: ClassVar[frozenset[str]] = frozenset()
+    #: Fields that are not numbers and are validated by the subclass.
+    not_numbers: ClassVar[frozenset[str]] = frozenset()
+
+    def __post_init__(self) -> None:
+        for field in fields(self):  # type: ignore[arg-type]
+            if field.name in self.not_numbers:
+                continue
+            value = check_value(
+                getattr(self, field.name),
+                f"{self.name}.{field.name}",
+                signed=field.name in self.signed,
+            )
+            object.__setattr__(self, field.name, value)
+
+
+def check_value(value: Any, where: str, *, signed: bool = False, allow_range: bool = True) -> float | Range:
+    """Validate a number or a ``[low, high]`` range and return it as a float or a float pair."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if not allow_range:
+            raise ValueError(f"{where} must be a single number, got {value!r}")
+        if len(value) != 2:
+            raise ValueError(f"{where} as a range must be [low, high], got {value!r}")
+        low, high = (check_value(v, where, signed=signed, allow_range=False) for v in value)
+        if low > high:  # type: ignore[operator]
+            raise ValueError(f"{where} range has low > high: {value!r}")
+        return (low, high)  # type: ignore[return-value]
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{where} must be a number, got {value!r}")
+    value = float(value)
+    if math.isnan(value):
+        raise ValueError(f"{where} must not be NaN")
+    if not signed and value < 0.0:
+        raise ValueError(f"{where} must be >= 0, got {value!r}")
+    return value
+
+
+def draw(value: float | Range, rng: np.random.Generator) -> float:
+    """A fixed value as is; a range drawn uniformly."""
+    if isinstance(value, tuple):
+        return float(rng.uniform(value[0], value[1]))
+    return value
+
+
+def build(spec: Any, registry: Mapping[str, type[T]], what: str) -> T:
+    """Build a named object from a name, a mapping ``{"name": ..., **fields}`` or an instance.
+
+    :param spec: the specification.
+    :param registry: allowed names and their classes.
+    :param what: the kind of object, for error messages ("trajectory", "disturbance").
+    :raises ValueError: unknown name or field.
+    """
+    base = next(iter(registry.values())).__mro__[1]
+    if isinstance(spec, base):
+        return spec  # type: ignore[return-value]
+    if isinstance(spec, str):
+        spec = {"name": spec}
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"a {what} is a name or a mapping with a 'name', got {spec!r}")
+    values = dict(spec)
+    name = values.pop("name", None)
+    if name not in registry:
+        raise ValueError(f"unknown {what} {name!r}; known: {sorted(registry)}")
+    cls = registry[name]
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    unknown = set(values) - known
+    if unknown:
+        raise ValueError(f"unknown field(s) {sorted(unknown)} for {what} {name!r}; known: {sorted(known)}")
+    return cls(**values)
+
+
+def to_spec(obj: Named) -> dict[str, Any]:
+    """The plain-data form of a named object (inverse of :func:`build`)."""
+    out: dict[str, Any] = {"name": obj.name}
+    for field in fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, field.name)
+        out[field.name] = list(value) if isinstance(value, tuple) else value
+    return out

@@ -1,0 +1,218 @@
+"""Reference trajectories with analytic velocity and acceleration.
+
+Every trajectory gives the world-frame reference pose ``(x_d, y_d, phi_d)``; the position and the
+heading are independent (the robot is omnidirectional), and the heading is
+``phi_d = heading + heading_rate * t`` for all of them.
+
+=================  ============================================================================
+name               path
+=================  ============================================================================
+``circle``         ``x = cx + r sin(w t + phase)``, ``y = cy + r cos(w t + phase)``; the paper's
+                   reference is the default, ``r = 2 m``, ``w = 0.25 rad/s``.
+``figure_eight``   ``x = cx + a sin(w t)``, ``y = cy + (a / 2) sin(2 w t)``.
+``square``         the perimeter of a square of side ``side`` at constant ``speed``,
+                   counter-clockwise from the corner ``(cx - side/2, cy - side/2)``; the velocity
+                   jumps at the corners (the acceleration given is 0 on the edges).
+``line``           ``(x0, y0) + (vx, vy) t``.
+``random``         a smooth random curve, per axis a sum of three sinusoids with amplitudes,
+                   angular frequencies and phases drawn at each reset, starting at the centre.
+=================  ============================================================================
+
+Any number may also be given as ``[low, high]`` to draw it at every reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mecanum_gym import kernel
+from mecanum_gym.specs import Named, Range, build, draw
+
+__all__ = [
+    "TRAJECTORIES",
+    "Circle",
+    "FigureEight",
+    "Line",
+    "RandomCurve",
+    "Square",
+    "Trajectory",
+    "evaluate_row",
+    "make_trajectory",
+]
+
+Number = float | Range
+
+
+@dataclass(frozen=True)
+class Trajectory(Named):
+    """Base class: a reference path; :meth:`encode` turns it into a kernel row."""
+
+    kind: ClassVar[int]
+    signed: ClassVar[frozenset[str]] = frozenset(
+        {"center_x", "center_y", "phase", "heading", "heading_rate", "angular_speed", "x0", "y0", "vx", "vy"}
+    )
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        raise NotImplementedError
+
+    def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The kernel row of this trajectory, drawing any ranges from ``rng``."""
+        row = np.zeros(kernel.TRAJ_COLS)
+        path = self._path_params(rng)
+        row[0] = self.kind
+        row[1] = draw(self.heading, rng)  # type: ignore[attr-defined]
+        row[2] = draw(self.heading_rate, rng)  # type: ignore[attr-defined]
+        row[3 : 3 + len(path)] = path
+        return row
+
+    def evaluate(
+        self, times: ArrayLike, rng: np.random.Generator | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Pose, velocity and acceleration at ``times``, each of shape ``(len(times), 3)``."""
+        return evaluate_row(self.encode(rng or np.random.default_rng(0)), times)
+
+
+def evaluate_row(
+    row: NDArray[np.float64], times: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Evaluate an encoded trajectory row at ``times`` with the kernel's own :func:`reference`."""
+    times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+    out = np.empty((times.size, 9))
+    kernel.reference_series(row, times, out)
+    return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+
+
+@dataclass(frozen=True)
+class Circle(Trajectory):
+    """The paper's circle: ``x = cx + r sin(w t + phase)``, ``y = cy + r cos(w t + phase)``."""
+
+    name: ClassVar[str] = "circle"
+    kind: ClassVar[int] = kernel.TRAJ_CIRCLE
+    radius: Number = 2.0
+    angular_speed: Number = 0.25
+    center_x: Number = 0.0
+    center_y: Number = 0.0
+    phase: Number = 0.0
+    heading: Number = 0.0
+    heading_rate: Number = 0.0
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        return [
+            draw(v, rng) for v in (self.radius, self.angular_speed, self.center_x, self.center_y, self.phase)
+        ]
+
+
+@dataclass(frozen=True)
+class FigureEight(Trajectory):
+    """A lemniscate of Gerono: ``x = cx + a sin(w t)``, ``y = cy + (a/2) sin(2 w t)``."""
+
+    name: ClassVar[str] = "figure_eight"
+    kind: ClassVar[int] = kernel.TRAJ_FIGURE_EIGHT
+    size: Number = 2.0
+    angular_speed: Number = 0.25
+    center_x: Number = 0.0
+    center_y: Number = 0.0
+    heading: Number = 0.0
+    heading_rate: Number = 0.0
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        return [draw(v, rng) for v in (self.size, self.angular_speed, self.center_x, self.center_y)]
+
+
+@dataclass(frozen=True)
+class Square(Trajectory):
+    """A square of side ``side`` driven at constant ``speed``, with sharp corners."""
+
+    name: ClassVar[str] = "square"
+    kind: ClassVar[int] = kernel.TRAJ_SQUARE
+    side: Number = 2.0
+    speed: Number = 0.4
+    center_x: Number = 0.0
+    center_y: Number = 0.0
+    heading: Number = 0.0
+    heading_rate: Number = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for field in ("side", "speed"):
+            value = getattr(self, field)
+            if min(value if isinstance(value, tuple) else (value,)) <= 0.0:
+                raise ValueError(f"square.{field} must be > 0, got {value!r}")
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        return [draw(v, rng) for v in (self.side, self.speed, self.center_x, self.center_y)]
+
+
+@dataclass(frozen=True)
+class Line(Trajectory):
+    """A straight line at constant velocity: ``(x0, y0) + (vx, vy) t``."""
+
+    name: ClassVar[str] = "line"
+    kind: ClassVar[int] = kernel.TRAJ_LINE
+    x0: Number = 0.0
+    y0: Number = 0.0
+    vx: Number = 0.4
+    vy: Number = 0.0
+    heading: Number = 0.0
+    heading_rate: Number = 0.0
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        return [draw(v, rng) for v in (self.x0, self.y0, self.vx, self.vy)]
+
+
+@dataclass(frozen=True)
+class RandomCurve(Trajectory):
+    """A smooth random curve: per axis, ``sum_k a_k (sin(w_k t + p_k) - sin(p_k))``.
+
+    At each reset the three amplitudes are drawn in ``[amplitude/6, amplitude/3]`` (so the curve
+    stays within ``amplitude`` of the centre), the angular frequencies in
+    ``[min_angular_speed, max_angular_speed]`` and the phases in ``[0, 2 pi)``. The speed is at most
+    ``amplitude * max_angular_speed``.
+    """
+
+    name: ClassVar[str] = "random"
+    kind: ClassVar[int] = kernel.TRAJ_RANDOM
+    amplitude: Number = 1.5
+    min_angular_speed: Number = 0.1
+    max_angular_speed: Number = 0.4
+    center_x: Number = 0.0
+    center_y: Number = 0.0
+    heading: Number = 0.0
+    heading_rate: Number = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        low, high = self.min_angular_speed, self.max_angular_speed
+        if not isinstance(low, tuple) and not isinstance(high, tuple) and low > high:
+            raise ValueError("random.min_angular_speed must be <= random.max_angular_speed")
+
+    def _path_params(self, rng: np.random.Generator) -> list[float]:
+        amplitude = draw(self.amplitude, rng)
+        low, high = draw(self.min_angular_speed, rng), draw(self.max_angular_speed, rng)
+        n = kernel.RANDOM_HARMONICS
+        params: list[float] = []
+        for _axis in range(2):
+            params += list(rng.uniform(amplitude / (2 * n), amplitude / n, size=n))
+            params += list(rng.uniform(low, high, size=n))
+            params += list(rng.uniform(0.0, 2.0 * math.pi, size=n))
+        return [*params, draw(self.center_x, rng), draw(self.center_y, rng)]
+
+
+TRAJECTORIES: dict[str, type[Trajectory]] = {
+    cls.name: cls for cls in (Circle, FigureEight, Square, Line, RandomCurve)
+}
+
+
+def make_trajectory(spec: Any) -> Trajectory:
+    """A trajectory from a name, a mapping or an instance.
+
+    For example ``"circle"`` or ``{"name": "circle", "radius": 3}``.
+
+    :raises ValueError: unknown name or field, or an invalid value.
+    """
+    return build(spec, TRAJECTORIES, "trajectory")
