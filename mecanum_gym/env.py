@@ -134,7 +134,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     |------------------------|------------|------------------------------------------------------|
     | scenario               | "paper"    | preset name, mapping or ``Scenario``                 |
     | control_period         | 0.01       | s between actions                                    |
-    | physics_substeps       | 2          | RK4 steps per control period                         |
+    | physics_substeps       | 1          | RK4 steps per control period                         |
     | error_bound            | 3.0        | m, termination bound                                 |
     | reward_position_scale  | 0.1        | ``sigma_p``, m                                       |
     | reward_heading_scale   | 0.1        | ``sigma_phi``, rad                                   |

@@ -69,6 +69,9 @@ STATUS_BAD_ACTION = 3
 
 _CHANNEL_SENSOR = 1000
 
+#: Rows of the scratch array the kernel functions share (no allocation per robot and step).
+WORK_ROWS = 10
+
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
@@ -158,29 +161,54 @@ def reference_series(traj: np.ndarray, times: np.ndarray, out: np.ndarray) -> No
 
 
 @_jit
-def _in_window(row: np.ndarray, t: float) -> bool:
-    return row[4] <= t <= row[5]
+def smooth_disturbance(dist: np.ndarray, t: float, t_piece: float, out: np.ndarray) -> None:
+    """Sum of the deterministic disturbance torques at time ``t`` (N m per wheel) into ``out``.
 
-
-@_jit
-def smooth_disturbance(dist: np.ndarray, t: float, out: np.ndarray) -> None:
-    """Sum of the deterministic disturbance torques at time ``t`` (N m per wheel) into ``out``."""
+    Which terms are on, and the sign of a square wave, are read at ``t_piece``, a time inside the
+    same continuous piece of the disturbance (see :func:`next_edge`), so that a stage on a jump
+    takes the value of the piece being integrated.
+    """
     for j in range(4):
         out[j] = 0.0
     for k in range(dist.shape[0]):
         row = dist[k]
         kind = int(row[0])
-        if kind in (DIST_NONE, DIST_WHITE_NOISE) or not _in_window(row, t):
+        if kind in (DIST_NONE, DIST_WHITE_NOISE) or not row[4] <= t_piece <= row[5]:
             continue
         if kind == DIST_SINE:
             value = row[1] * math.sin(row[2] * t + row[3])
         elif kind == DIST_RECT:
             value = row[1]
         else:  # DIST_SQUARE_WAVE
-            s = math.sin(row[2] * t + row[3])
-            value = row[1] if s >= 0.0 else -row[1]
+            value = row[1] if math.sin(row[2] * t_piece + row[3]) >= 0.0 else -row[1]
         for j in range(4):
             out[j] += value * row[6 + j]
+
+
+@_jit
+def next_edge(dist: np.ndarray, ta: float, tb: float) -> float:
+    """The first jump of the deterministic disturbance in ``(ta, tb)``, or ``tb``.
+
+    Jumps are the window edges of every term and the sign changes of square waves.
+    """
+    best = tb
+    for k in range(dist.shape[0]):
+        row = dist[k]
+        kind = int(row[0])
+        if kind in (DIST_NONE, DIST_WHITE_NOISE):
+            continue
+        for edge in (row[4], row[5]):
+            if ta < edge < best:
+                best = edge
+        w = row[2]
+        if kind == DIST_SQUARE_WAVE and w != 0.0:
+            # zeros of sin(w t + phase): t = (j pi - phase) / w, the first one after ta
+            turns = (w * ta + row[3]) / math.pi
+            j = math.floor(turns) + 1.0 if w > 0.0 else math.ceil(turns) - 1.0
+            zero = (j * math.pi - row[3]) / w
+            if ta < zero < best:
+                best = zero
+    return best
 
 
 @_jit
@@ -190,7 +218,7 @@ def held_noise(dist: np.ndarray, t: float, key: np.uint64, step: np.int64, out: 
         out[j] = 0.0
     for k in range(dist.shape[0]):
         row = dist[k]
-        if int(row[0]) != DIST_WHITE_NOISE or not _in_window(row, t):
+        if int(row[0]) != DIST_WHITE_NOISE or not row[4] <= t < row[5]:
             continue
         for j in range(4):
             if row[6 + j] != 0.0:
@@ -222,10 +250,61 @@ def _derivative(
 
 
 @_jit
+def _rk4_piece(
+    s: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    minv: np.ndarray,
+    fkin: np.ndarray,
+    friction: float,
+    dist: np.ndarray,
+    noise: np.ndarray,
+    weight: float,
+    mean_dist: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One classical RK4 step of ``s`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
+
+    Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist``.
+    """
+    h = tb - ta
+    k1, k2, k3, k4, tmp = work[0, :7], work[1, :7], work[2, :7], work[3, :7], work[4, :7]
+    d0, dm, d1, net = work[5, :4], work[6, :4], work[7, :4], work[8, :4]
+    mid = ta + 0.5 * h
+    smooth_disturbance(dist, ta, mid, d0)
+    smooth_disturbance(dist, mid, mid, dm)
+    smooth_disturbance(dist, tb, mid, d1)
+    for j in range(4):
+        d0[j] += noise[j]
+        dm[j] += noise[j]
+        d1[j] += noise[j]
+        mean_dist[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
+    for j in range(4):
+        net[j] = u[j] - d0[j]
+    _derivative(s, net, minv, fkin, friction, k1)
+    for i in range(7):
+        tmp[i] = s[i] + 0.5 * h * k1[i]
+    for j in range(4):
+        net[j] = u[j] - dm[j]
+    _derivative(tmp, net, minv, fkin, friction, k2)
+    for i in range(7):
+        tmp[i] = s[i] + 0.5 * h * k2[i]
+    _derivative(tmp, net, minv, fkin, friction, k3)
+    for i in range(7):
+        tmp[i] = s[i] + h * k3[i]
+    for j in range(4):
+        net[j] = u[j] - d1[j]
+    _derivative(tmp, net, minv, fkin, friction, k4)
+    for i in range(7):
+        s[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@_jit
 def integrate_control_period(
     s: np.ndarray,
     u: np.ndarray,
-    t0: float,
+    step: np.int64,
     dt: float,
     substeps: int,
     minv: np.ndarray,
@@ -234,52 +313,25 @@ def integrate_control_period(
     dist: np.ndarray,
     noise: np.ndarray,
     mean_dist: np.ndarray,
+    work: np.ndarray,
 ) -> None:
-    """Advance one row's state ``s`` in place over one control period with RK4.
+    """Advance one row's state ``s`` in place over control step ``step`` with RK4.
 
-    ``u`` is held; the applied disturbance is ``smooth_disturbance(t) + noise``. Its mean over the
-    period (Simpson weights of the Runge-Kutta stages) is written to ``mean_dist``.
+    ``u`` is held; the applied disturbance is ``smooth_disturbance(t) + noise``. A physics step
+    that contains a jump of the disturbance (a window edge, a square wave's switch) is split at
+    the jump, so the order of the method is kept. The mean disturbance over the period is written
+    to ``mean_dist``. Step boundaries are computed from the step index, so the end of one physics
+    step is bit for bit the start of the next. ``work`` is scratch space, ``(WORK_ROWS, 9)``.
     """
-    h = dt / substeps
-    k1 = np.empty(7)
-    k2 = np.empty(7)
-    k3 = np.empty(7)
-    k4 = np.empty(7)
-    tmp = np.empty(7)
-    d0 = np.empty(4)
-    dm = np.empty(4)
-    d1 = np.empty(4)
-    net = np.empty(4)
     for j in range(4):
         mean_dist[j] = 0.0
     for n in range(substeps):
-        t = t0 + n * h
-        smooth_disturbance(dist, t, d0)
-        smooth_disturbance(dist, t + 0.5 * h, dm)
-        smooth_disturbance(dist, t + h, d1)
-        for j in range(4):
-            d0[j] += noise[j]
-            dm[j] += noise[j]
-            d1[j] += noise[j]
-            mean_dist[j] += (d0[j] + 4.0 * dm[j] + d1[j]) / (6.0 * substeps)
-        for j in range(4):
-            net[j] = u[j] - d0[j]
-        _derivative(s, net, minv, fkin, friction, k1)
-        for i in range(7):
-            tmp[i] = s[i] + 0.5 * h * k1[i]
-        for j in range(4):
-            net[j] = u[j] - dm[j]
-        _derivative(tmp, net, minv, fkin, friction, k2)
-        for i in range(7):
-            tmp[i] = s[i] + 0.5 * h * k2[i]
-        _derivative(tmp, net, minv, fkin, friction, k3)
-        for i in range(7):
-            tmp[i] = s[i] + h * k3[i]
-        for j in range(4):
-            net[j] = u[j] - d1[j]
-        _derivative(tmp, net, minv, fkin, friction, k4)
-        for i in range(7):
-            s[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        ta = (step + n / substeps) * dt
+        tb = (step + (n + 1.0) / substeps) * dt
+        while ta < tb:
+            te = next_edge(dist, ta, tb)
+            _rk4_piece(s, u, ta, te, minv, fkin, friction, dist, noise, (te - ta) / dt, mean_dist, work)
+            ta = te
 
 
 @_jit
@@ -297,13 +349,14 @@ def observe(
     config: np.ndarray,
     obs: np.ndarray,
     ref_pose: np.ndarray,
+    ref: np.ndarray,
 ) -> float:
     """Write one row's float32 observation at control step ``step``; return the position error (m).
 
-    ``ref_pose`` receives the reference pose. Sensor noise (from ``config``) is added to the
-    measured pose and wheel speeds; the returned error is the true one.
+    ``ref_pose`` receives the reference pose; ``ref`` (9 values) is scratch space. Sensor noise
+    (from ``config``) is added to the measured pose and wheel speeds; the returned error is the
+    true one.
     """
-    ref = np.empty(9)
     t = step * config[CFG_DT]
     reference(traj, t, ref)
     ex, ey = ref[0] - s[4], ref[1] - s[5]
@@ -347,12 +400,26 @@ def observe_batch(
     ref_pose: np.ndarray,
 ) -> None:
     """:func:`observe` for the listed rows (used at reset)."""
+    ref = np.empty(9)
     for i in rows:
-        observe(state[i], steps[i], traj[i], keys[i], config, obs[i], ref_pose[i])
+        observe(state[i], steps[i], traj[i], keys[i], config, obs[i], ref_pose[i], ref)
 
 
 @_jit
-def step_batch(
+def first_bad_action(active: np.ndarray, action: np.ndarray) -> int:
+    """The first active row with a non-finite action, or -1."""
+    for i in range(action.shape[0]):
+        if active[i]:
+            for j in range(4):
+                if not math.isfinite(action[i, j]):
+                    return i
+    return -1
+
+
+@_jit
+def step_rows(
+    lo: int,
+    hi: int,
     active: np.ndarray,
     action: np.ndarray,
     state: np.ndarray,
@@ -371,29 +438,24 @@ def step_batch(
     torque: np.ndarray,
     mean_dist: np.ndarray,
     saturated: np.ndarray,
-) -> int:
-    """Advance every active row by one control period, in place.
+) -> None:
+    """Advance the active rows ``lo <= i < hi`` by one control period, in place.
 
-    :param active: ``(N,)`` bool, rows to step (others are left untouched).
-    :param action: ``(N, 4)`` normalised torques; clipped to ``[-1, 1]`` and scaled by the torque
-        limit. A non-finite entry sets ``status`` to ``STATUS_BAD_ACTION`` and stops the call
-        before any row is changed.
-    :return: the index of the first row with a non-finite action, or -1.
+    The action (normalised torques, finite: see :func:`first_bad_action`) is clipped to
+    ``[-1, 1]`` and scaled by the torque limit, then held over the period. Writes the new state,
+    observation, reward, status (``STATUS_*``), reference pose, applied torque, mean disturbance
+    and whether the action saturated. A row whose state would stop being finite keeps its last
+    finite state and gets ``STATUS_NON_FINITE``.
     """
-    n = state.shape[0]
-    for i in range(n):
-        if active[i]:
-            for j in range(4):
-                if not math.isfinite(action[i, j]):
-                    status[i] = STATUS_BAD_ACTION
-                    return i
     dt = config[CFG_DT]
     substeps = int(config[CFG_SUBSTEPS])
     limit = config[CFG_TORQUE_LIMIT]
+    work = np.empty((WORK_ROWS, 9))
     u = np.empty(4)
     noise = np.empty(4)
     saved = np.empty(7)
-    for i in range(n):
+    ref = work[9]
+    for i in range(lo, hi):
         if not active[i]:
             continue
         sat = False
@@ -407,12 +469,11 @@ def step_batch(
             effort += a * a
             rate += (a - torque[i, j] / limit) ** 2
             u[j] = a * limit
-        t0 = steps[i] * dt
-        held_noise(dist[i], t0, keys[i], steps[i], noise)
+        held_noise(dist[i], steps[i] * dt, keys[i], steps[i], noise)
         s = state[i]
         saved[:] = s
         integrate_control_period(
-            s, u, t0, dt, substeps, minv[i], fkin[i], friction[i], dist[i], noise, mean_dist[i]
+            s, u, steps[i], dt, substeps, minv[i], fkin[i], friction[i], dist[i], noise, mean_dist[i], work
         )
         finite = True
         for k in range(7):
@@ -422,13 +483,13 @@ def step_batch(
             s[:] = saved
             status[i] = STATUS_NON_FINITE
             reward[i] = 0.0
-            observe(s, steps[i], traj[i], keys[i], config, obs[i], ref_pose[i])
+            observe(s, steps[i], traj[i], keys[i], config, obs[i], ref_pose[i], ref)
             continue
         steps[i] += 1
         for j in range(4):
             torque[i, j] = u[j]
         saturated[i] = sat
-        err = observe(s, steps[i], traj[i], keys[i], config, obs[i], ref_pose[i])
+        err = observe(s, steps[i], traj[i], keys[i], config, obs[i], ref_pose[i], ref)
         ephi = wrap_angle(ref_pose[i, 2] - s[6])
         shaped = (err / config[CFG_POSITION_SCALE]) ** 2 + (ephi / config[CFG_HEADING_SCALE]) ** 2
         reward[i] = (
@@ -437,4 +498,42 @@ def step_batch(
             - config[CFG_RATE_WEIGHT] * rate / 4.0
         )
         status[i] = STATUS_ERROR_BOUND if err > config[CFG_ERROR_BOUND] else STATUS_OK
-    return -1
+
+
+#: Batches at least this large are stepped by :func:`step_batch_parallel`.
+PARALLEL_MIN_ROWS = 2048
+_CHUNK = 1024
+
+
+@numba.njit(cache=True, parallel=True, nogil=True)
+def step_batch_parallel(
+    active: np.ndarray,
+    action: np.ndarray,
+    state: np.ndarray,
+    steps: np.ndarray,
+    minv: np.ndarray,
+    fkin: np.ndarray,
+    friction: np.ndarray,
+    traj: np.ndarray,
+    dist: np.ndarray,
+    keys: np.ndarray,
+    config: np.ndarray,
+    obs: np.ndarray,
+    reward: np.ndarray,
+    status: np.ndarray,
+    ref_pose: np.ndarray,
+    torque: np.ndarray,
+    mean_dist: np.ndarray,
+    saturated: np.ndarray,
+) -> None:
+    """:func:`step_rows` over all rows, in chunks spread over the CPU's threads.
+
+    Rows are independent, so the result is bit for bit that of the serial call.
+    """
+    n = state.shape[0]
+    for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        step_rows(
+            c * _CHUNK, min(n, (c + 1) * _CHUNK), active, action, state, steps, minv, fkin,
+            friction, traj, dist, keys, config, obs, reward, status, ref_pose, torque, mean_dist,
+            saturated,
+        )  # fmt: skip

@@ -40,9 +40,10 @@ class SimulationConfig:
         default, 10 ms, is the period of a typical embedded wheel-speed loop and gives RL agents
         episodes of 3000 decisions for the paper's 30 s; use 0.001 for a 1 kHz loop closest to the
         paper's continuous-time runs.
-    :param physics_substeps: RK4 steps per control period. The default, 2 (5 ms physics steps at
-        the default control period), keeps a whole ``paper`` episode within 1e-6 m of a 1e-5 s
-        solution (see ``tests/test_integrator.py``).
+    :param physics_substeps: RK4 steps per control period. The default, 1, keeps a whole
+        ``paper`` episode within 1e-6 m of a solution with 1e-5 s physics steps (see
+        ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
+        14 1/s, far inside RK4's stability region at 10 ms.
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
@@ -51,7 +52,7 @@ class SimulationConfig:
     """
 
     control_period: float = 0.01
-    physics_substeps: int = 2
+    physics_substeps: int = 1
     error_bound: float = 3.0
     reward_position_scale: float = 0.1
     reward_heading_scale: float = 0.1
@@ -142,6 +143,11 @@ class BatchSimulator:
         self.saturated = np.zeros(n, dtype=bool)
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
+        self._arrays = (
+            self.state, self.steps, self.minv, self.fkin, self.friction, self.traj, self.dist,
+            self.keys, self.cfg, self.obs, self.reward, self.status, self.ref_pose, self.torque,
+            self.mean_dist, self.saturated,
+        )  # fmt: skip
 
     def _check_stable(self, robot: RobotParams) -> None:
         rate = friction_rate(robot)
@@ -192,16 +198,15 @@ class BatchSimulator:
                 f"action must have shape {(self.num_rows, 4) if self.num_rows > 1 else (4,)} "
                 f"(four normalised wheel torques), got {action.shape}"
             )
-        bad = kernel.step_batch(
-            self.all_rows if active is None else active, action, self.state, self.steps,
-            self.minv, self.fkin, self.friction, self.traj, self.dist, self.keys, self.cfg,
-            self.obs, self.reward, self.status, self.ref_pose, self.torque, self.mean_dist,
-            self.saturated,
-        )  # fmt: skip
+        rows = self.all_rows if active is None else active
+        bad = kernel.first_bad_action(rows, action)
         if bad >= 0:
-            self.status[bad] = kernel.STATUS_OK
             where = f" in row {bad}" if self.num_rows > 1 else ""
             raise ValueError(f"action must be finite, got {action[bad].tolist()}{where}")
+        if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
+            kernel.step_batch_parallel(rows, action, *self._arrays)
+        else:
+            kernel.step_rows(0, self.num_rows, rows, action, *self._arrays)
 
     @property
     def terminated(self) -> NDArray[np.bool_]:

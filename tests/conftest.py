@@ -1,0 +1,33 @@
+"""Shared helpers of the test suite."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.observation import decode
+from mecanum_gym.robot import inverse_kinematics_matrix
+
+
+def wheel_speed_loop(env: MecanumTrackEnv, obs: NDArray[np.float32], gain: float = 4.0) -> NDArray[np.float32]:
+    """A minimal closed loop for physics tests: kinematic P on the pose, P on the wheel speeds."""
+    d = decode(obs)
+    c, s = np.cos(d.heading[0]), np.sin(d.heading[0])
+    world = d.ref_velocity[0] + 2.0 * d.pose_error[0]
+    body = np.array([c * world[0] + s * world[1], -s * world[0] + c * world[1], world[2]])
+    wheel_ref = inverse_kinematics_matrix(env.nominal_robot) @ body
+    torque = gain * (wheel_ref - d.wheel_speeds[0])
+    return (torque / env.torque_limit).astype(np.float32)
+
+
+def closed_loop_poses(env: MecanumTrackEnv, seed: int = 0) -> NDArray[np.float64]:
+    """Poses of one whole episode under :func:`wheel_speed_loop`."""
+    obs, info = env.reset(seed=seed)
+    poses = [info["pose"]]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(wheel_speed_loop(env, obs))
+        poses.append(info["pose"])
+        done = terminated or truncated
+    return np.array(poses)
