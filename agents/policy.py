@@ -1,0 +1,299 @@
+"""Learned policies saved with what is needed to rebuild them, and loaded behind ``predict``.
+
+A saved policy is the SB3 zip ``NAME.zip``, a JSON description ``NAME.json`` beside it (see
+:class:`PolicySpec`) and, if observations were normalised, the VecNormalize statistics
+``NAME_vecnormalize.pkl``. :func:`load_policy` returns a :class:`LearnedPolicy` whose ``predict``
+has the interface of the scripted controllers (SB3's, batched) and returns the action applied to
+the env: for a residual agent, the composition with its base controller.
+
+SB3 zips and VecNormalize pickles execute code when they are loaded: load only files you trust.
+:func:`load_policy` opens only the model the caller names and the two files beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.algorithms import algorithm_class
+from agents.residual import (
+    DEFAULT_SCALE,
+    ResidualWrapper,
+    check_scale,
+    compose_action,
+    extend_observation,
+    make_base_policy,
+)
+from mecanum_gym import ENV_ID
+from mecanum_gym.env import MecanumTrackEnv, split_kwargs
+from mecanum_gym.observation import OBS_SIZE
+
+__all__ = ["LearnedPolicy", "PolicySpec", "ResidualSpec", "load_policy", "make_env", "save_policy"]
+
+ACTION_SIZE = 4
+
+
+def known_fields(cls: type, values: Any, where: str) -> dict[str, Any]:
+    """``values`` as a dict, after checking that it is a mapping of fields of the dataclass ``cls``.
+
+    :raises ValueError: not a mapping, or an unknown key.
+    """
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where} must be a mapping, got {values!r}")
+    known = {f.name for f in fields(cls)}
+    unknown = set(values) - known
+    if unknown:
+        raise ValueError(f"unknown {where} key(s) {sorted(unknown)}; known: {sorted(known)}")
+    return dict(values)
+
+
+@dataclass(frozen=True)
+class ResidualSpec:
+    """How a residual agent's action is composed with its base controller.
+
+    :param base: controller name for :func:`baselines.make`.
+    :param base_options: the controller's options.
+    :param scale: residual authority, fraction of the torque limit.
+    :param observe_base: the agent observes the base action too.
+    """
+
+    base: str = "nnasmc"
+    base_options: dict[str, Any] = field(default_factory=dict)
+    scale: float = DEFAULT_SCALE
+    observe_base: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, str):
+            raise ValueError(f"residual base must be a controller name, got {self.base!r}")
+        if not isinstance(self.base_options, Mapping):
+            raise ValueError(f"residual base_options must be a mapping, got {self.base_options!r}")
+        object.__setattr__(self, "base_options", dict(self.base_options))
+        object.__setattr__(self, "scale", check_scale(self.scale))
+        if not isinstance(self.observe_base, bool):
+            raise ValueError(f"residual observe_base must be true or false, got {self.observe_base!r}")
+
+    @classmethod
+    def from_dict(cls, values: Any) -> ResidualSpec:
+        """From plain data.
+
+        :raises ValueError: an unknown key or an invalid value.
+        """
+        return cls(**known_fields(cls, values, "residual"))
+
+
+def make_env(env_kwargs: Mapping[str, Any], residual: ResidualSpec | None) -> gym.Env:
+    """``gym.make("MecanumTrack-v0", **env_kwargs)``, wrapped by :class:`ResidualWrapper` if residual."""
+    env = gym.make(ENV_ID, **dict(env_kwargs))
+    if residual is None:
+        return env
+    return ResidualWrapper(
+        env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base
+    )
+
+
+def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
+    """The agent's observation shape: the env's, plus the base action if it is observed."""
+    return (OBS_SIZE + (ACTION_SIZE if residual is not None and residual.observe_base else 0),)
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What is saved beside a model to rebuild its policy (``NAME.json``).
+
+    :param algorithm: ``"sac"``, ``"td3"`` or ``"ppo"``.
+    :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)`` trained with (scenario
+        and overrides, plain data).
+    :param residual: the composition with a base controller, or None for a pure-RL agent.
+    :param observation_shape: the model's observation shape.
+    :param action_shape: the model's action shape.
+    :param vecnormalize: file name (beside the model) of the VecNormalize statistics, or None.
+    """
+
+    algorithm: str
+    env: dict[str, Any]
+    residual: ResidualSpec | None = None
+    observation_shape: tuple[int, ...] = (OBS_SIZE,)
+    action_shape: tuple[int, ...] = (ACTION_SIZE,)
+    vecnormalize: str | None = None
+
+    def __post_init__(self) -> None:
+        algorithm_class(self.algorithm)
+        if not isinstance(self.env, Mapping):
+            raise ValueError(f"env must be a mapping of MecanumTrack-v0 arguments, got {self.env!r}")
+        env = dict(self.env)
+        split_kwargs(env.get("scenario", "paper"), {k: v for k, v in env.items() if k != "scenario"})
+        object.__setattr__(self, "env", env)
+        if isinstance(self.residual, Mapping):
+            object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
+        object.__setattr__(self, "observation_shape", tuple(int(n) for n in self.observation_shape))
+        object.__setattr__(self, "action_shape", tuple(int(n) for n in self.action_shape))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for JSON."""
+        values = asdict(self)
+        values["observation_shape"] = list(self.observation_shape)
+        values["action_shape"] = list(self.action_shape)
+        return values
+
+    @classmethod
+    def from_dict(cls, values: Any) -> PolicySpec:
+        """From plain data.
+
+        :raises ValueError: an unknown key or an invalid value.
+        """
+        return cls(**known_fields(cls, values, "policy description"))
+
+
+def _paths(path: str | Path) -> tuple[Path, Path]:
+    """The model zip and its JSON for a path given with or without ``.zip``."""
+    path = Path(path)
+    stem = path.with_suffix("") if path.suffix == ".zip" else path
+    return stem.with_name(stem.name + ".zip"), stem.with_name(stem.name + ".json")
+
+
+def save_policy(
+    model: BaseAlgorithm, path: str | Path, spec: PolicySpec, vec_normalize: VecNormalize | None = None
+) -> Path:
+    """Save ``model`` as ``path`` (``.zip``), its description as JSON and its VecNormalize if any.
+
+    :returns: the path of the zip.
+    """
+    zip_path, json_path = _paths(path)
+    zip_path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(zip_path)
+    if vec_normalize is not None:
+        name = zip_path.stem + "_vecnormalize.pkl"
+        vec_normalize.save(str(zip_path.with_name(name)))
+        spec = replace(spec, vecnormalize=name)
+    json_path.write_text(json.dumps(spec.to_dict(), indent=2) + "\n")
+    return zip_path
+
+
+class LearnedPolicy:
+    """A trained SB3 model behind the scripted controllers' ``predict`` interface.
+
+    ``predict`` takes the env's observations, of shape ``(15,)`` or ``(B, 15)``, and returns the
+    action applied to the env: for a residual agent ``clip(a_base + scale * a_residual, -1, 1)``,
+    with the base controller run on the same observations (its memory is cleared where
+    ``episode_start`` is true, as for the scripted controllers).
+
+    :param model: the SB3 model.
+    :param spec: its description.
+    :param env: the env (single or vector) it runs on; the base controller reads the nominal
+        robot, torque limit and control period from it.
+    :param vec_normalize: observation normalisation of the model, or None.
+    """
+
+    def __init__(
+        self,
+        model: BaseAlgorithm,
+        spec: PolicySpec,
+        env: Any,
+        vec_normalize: VecNormalize | None = None,
+    ) -> None:
+        self.model = model
+        self.spec = spec
+        self.vec_normalize = vec_normalize
+        residual = spec.residual
+        self.base = None if residual is None else make_base_policy(residual.base, env, residual.base_options)
+
+    def predict(
+        self,
+        observation: NDArray[np.floating],
+        state: Any = None,
+        episode_start: NDArray[np.bool_] | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.floating], Any]:
+        """The env actions for a batch of observations; ``state`` is passed through.
+
+        :raises ValueError: observations not of the MecanumTrack-v0 layout.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        if batch.ndim != 2 or batch.shape[1] != OBS_SIZE:
+            raise ValueError(
+                f"expected observations of shape ({OBS_SIZE},) or (B, {OBS_SIZE}), got {obs.shape}"
+            )
+        residual = self.spec.residual
+        agent_obs = batch
+        if residual is not None and self.base is not None:
+            start = None if episode_start is None else np.atleast_1d(np.asarray(episode_start, dtype=bool))
+            base_action, _ = self.base.predict(batch, episode_start=start, deterministic=True)
+            if residual.observe_base:
+                agent_obs = extend_observation(batch, base_action)
+        if self.vec_normalize is not None:
+            agent_obs = self.vec_normalize.normalize_obs(agent_obs)
+        action, _ = self.model.predict(agent_obs, deterministic=deterministic)
+        if residual is not None:
+            action = compose_action(base_action, action, residual.scale)
+        return (action[0] if single else action), state
+
+    def reset(self) -> None:
+        """Clear the base controller's memory."""
+        if self.base is not None:
+            self.base.reset()
+
+
+def _observation_size(env: Any) -> tuple[int, ...]:
+    space = getattr(env, "single_observation_space", None) or env.observation_space
+    return tuple(space.shape)
+
+
+def load_policy(path: str | Path, env: Any = None) -> LearnedPolicy:
+    """Load a policy saved by :func:`save_policy` (the model zip, its JSON and VecNormalize file).
+
+    :param path: the model zip, with or without ``.zip``.
+    :param env: the MecanumTrack-v0 env (single or vector) the policy will run on; None builds the
+        env it was trained with.
+    :raises FileNotFoundError: the zip, its JSON or its VecNormalize file is missing.
+    :raises ValueError: an invalid JSON, or a model whose observation or action layout differs
+        from the description or from the env.
+    """
+    zip_path, json_path = _paths(path)
+    for needed in (zip_path, json_path):
+        if not needed.is_file():
+            raise FileNotFoundError(f"no such policy file: {needed}")
+    try:
+        spec = PolicySpec.from_dict(json.loads(json_path.read_text()))
+    except (json.JSONDecodeError, TypeError) as error:
+        raise ValueError(f"{json_path} is not a valid policy description: {error}") from error
+    expected = observation_shape(spec.residual)
+    if spec.observation_shape != expected or spec.action_shape != (ACTION_SIZE,):
+        raise ValueError(
+            f"{json_path} declares observation shape {spec.observation_shape} and action shape "
+            f"{spec.action_shape}; its residual settings need {expected} and {(ACTION_SIZE,)}"
+        )
+    model = algorithm_class(spec.algorithm).load(zip_path, device="cpu")
+    got = (tuple(model.observation_space.shape), tuple(model.action_space.shape))
+    if got != (spec.observation_shape, spec.action_shape):
+        raise ValueError(
+            f"model {zip_path} has observation shape {got[0]} and action shape {got[1]}, but "
+            f"{json_path} describes {spec.observation_shape} and {spec.action_shape}"
+        )
+    if env is None:
+        env = MecanumTrackEnv(**spec.env)
+    elif _observation_size(env) != (OBS_SIZE,):
+        raise ValueError(
+            f"the env's observation shape is {_observation_size(env)}; the policy {zip_path} "
+            f"needs the MecanumTrack-v0 layout ({OBS_SIZE},)"
+        )
+    vec_normalize = None
+    if spec.vecnormalize is not None:
+        vn_path = zip_path.with_name(spec.vecnormalize)
+        if not vn_path.is_file():
+            raise FileNotFoundError(f"no such VecNormalize file: {vn_path} (named by {json_path})")
+        with vn_path.open("rb") as file:
+            vec_normalize = pickle.load(file)
+        vec_normalize.training = False
+    return LearnedPolicy(model, spec, getattr(env, "unwrapped", env), vec_normalize)

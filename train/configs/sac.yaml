@@ -1,0 +1,31 @@
+# Pure SAC (no base controller), the contrast to residual_sac, trained on the randomized scenario.
+# Episodes are shortened to 15 s (1500 steps) for more episodes per budget; the periodic
+# evaluation runs whole 30 s episodes on seeds 20000-20007 (model selection only).
+name: sac
+algorithm: sac
+timesteps: 150000
+seed: 0
+env:
+  scenario: randomized
+  duration: 15.0
+residual: null
+zero_init: false
+normalize: false
+hyperparameters:
+  learning_rate: 0.0003
+  buffer_size: 200000
+  learning_starts: 5000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 2
+  gradient_steps: 1
+  policy_kwargs:
+    net_arch: [64, 64]
+evaluation:
+  every: 10000
+  episodes: 8
+  seed: 20000
+checkpoint:
+  every: 25000
+  save_replay_buffer: false

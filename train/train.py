@@ -1,0 +1,433 @@
+"""``mecanum-train``: train an SB3 agent (residual on a scripted controller, or pure RL).
+
+::
+
+    mecanum-train --config train/configs/residual_sac.yaml [--timesteps N] [--seed S]
+                  [--out DIR] [--resume CHECKPOINT]
+
+The YAML config (read with ``yaml.safe_load``, see :class:`TrainConfig`) names the algorithm and
+its hyperparameters, the env, the residual composition and the evaluation schedule. A run writes
+into ``DIR`` (default ``runs/<name>_s<seed>``):
+
+- ``tb/``: TensorBoard logs (SB3's and ``eval/*``),
+- ``checkpoints/``: periodic checkpoints (with the replay buffer and VecNormalize if asked),
+- ``evaluations.csv``: the periodic evaluation on held-out seeds,
+- ``best_model.{zip,json}`` and ``final_model.{zip,json}``, loadable by :func:`agents.load_policy`.
+
+Seeds: the training envs are seeded ``seed, seed + 1, ...`` at their first reset and then run on
+without reseeding; the periodic evaluation runs on the seeds ``evaluation.seed`` (default
+20_000) and up, which are used for model selection only. Final test sets should use other seeds
+again (the project reports on 10_000-10_099), so that neither training nor model selection has
+seen them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.algorithms import algorithm_class, check_hyperparameters, make_model
+from agents.policy import (
+    LearnedPolicy,
+    PolicySpec,
+    ResidualSpec,
+    known_fields,
+    make_env,
+    observation_shape,
+    save_policy,
+)
+from mecanum_gym.env import split_kwargs
+from mecanum_gym.evaluation import evaluate
+
+__all__ = [
+    "CheckpointConfig",
+    "EvaluationConfig",
+    "TrainConfig",
+    "evaluate_model",
+    "load_config",
+    "main",
+    "train",
+]
+
+
+def _positive_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+    return value
+
+
+def _check_env(env: Any, where: str) -> dict[str, Any]:
+    """A copy of ``env`` after checking that it builds a scenario and a simulation config."""
+    if not isinstance(env, Mapping):
+        raise ValueError(f"{where} must be a mapping of MecanumTrack-v0 arguments, got {env!r}")
+    env = dict(env)
+    split_kwargs(env.get("scenario", "paper"), {k: v for k, v in env.items() if k != "scenario"})
+    return env
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """The periodic evaluation on held-out seeds, which keeps the best model.
+
+    :param every: env steps between two evaluations.
+    :param episodes: episodes per evaluation (one vector env of that many robots).
+    :param seed: the first seed; episode ``i`` runs on ``seed + i``.
+    :param env: the env evaluated on; None: the training env without its ``duration`` override
+        (whole episodes of the scenario).
+    """
+
+    every: int = 10_000
+    episodes: int = 8
+    seed: int = 20_000
+    env: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        _positive_int(self.every, "evaluation.every")
+        _positive_int(self.episodes, "evaluation.episodes")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"evaluation.seed must be a whole number >= 0, got {self.seed!r}")
+        if self.env is not None:
+            object.__setattr__(self, "env", _check_env(self.env, "evaluation.env"))
+
+
+@dataclass(frozen=True)
+class CheckpointConfig:
+    """Periodic checkpoints.
+
+    :param every: env steps between two checkpoints.
+    :param save_replay_buffer: save the replay buffer too (off-policy algorithms; large).
+    """
+
+    every: int = 50_000
+    save_replay_buffer: bool = False
+
+    def __post_init__(self) -> None:
+        _positive_int(self.every, "checkpoint.every")
+        if not isinstance(self.save_replay_buffer, bool):
+            raise ValueError(
+                f"checkpoint.save_replay_buffer must be true or false, got {self.save_replay_buffer!r}"
+            )
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run.
+
+    :param name: label of the run (default output directory ``runs/<name>_s<seed>``).
+    :param algorithm: ``"sac"``, ``"td3"`` or ``"ppo"``.
+    :param timesteps: total env steps.
+    :param seed: seed of the model and of the training envs.
+    :param n_envs: number of training envs (``DummyVecEnv``).
+    :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``: ``scenario`` and any
+        override (``duration``, ``control_period``...).
+    :param residual: the composition with a base controller; None trains a pure-RL agent.
+    :param zero_init: zero the actor's output layer, so that a residual agent starts from its
+        base controller.
+    :param normalize: normalise observations with ``VecNormalize`` (rewards are left alone).
+    :param hyperparameters: constructor arguments of the SB3 algorithm.
+    :param evaluation: the periodic evaluation.
+    :param checkpoint: the periodic checkpoints.
+    """
+
+    name: str
+    algorithm: str
+    timesteps: int
+    seed: int = 0
+    n_envs: int = 1
+    env: dict[str, Any] = field(default_factory=lambda: {"scenario": "randomized"})
+    residual: ResidualSpec | None = None
+    zero_init: bool = False
+    normalize: bool = False
+    hyperparameters: dict[str, Any] = field(default_factory=dict)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]+", self.name):
+            raise ValueError(f"name must be letters, digits, '_', '-' or '.', got {self.name!r}")
+        algorithm_class(self.algorithm)
+        _positive_int(self.timesteps, "timesteps")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        _positive_int(self.n_envs, "n_envs")
+        object.__setattr__(self, "env", _check_env(self.env, "env"))
+        if isinstance(self.residual, Mapping):
+            object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
+        elif self.residual is not None and not isinstance(self.residual, ResidualSpec):
+            raise ValueError(f"residual must be a mapping or null, got {self.residual!r}")
+        for name in ("zero_init", "normalize"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if not isinstance(self.hyperparameters, Mapping):
+            raise ValueError(f"hyperparameters must be a mapping, got {self.hyperparameters!r}")
+        check_hyperparameters(self.algorithm, self.hyperparameters)
+        if isinstance(self.evaluation, Mapping):
+            object.__setattr__(
+                self,
+                "evaluation",
+                EvaluationConfig(**known_fields(EvaluationConfig, self.evaluation, "evaluation")),
+            )
+        if isinstance(self.checkpoint, Mapping):
+            object.__setattr__(
+                self,
+                "checkpoint",
+                CheckpointConfig(**known_fields(CheckpointConfig, self.checkpoint, "checkpoint")),
+            )
+
+    @classmethod
+    def from_dict(cls, values: Any) -> TrainConfig:
+        """From plain data (a parsed YAML file).
+
+        :raises ValueError: an unknown key, algorithm, hyperparameter or scenario, or a bad value.
+        """
+        values = known_fields(cls, values, "config")
+        missing = {"name", "algorithm", "timesteps"} - set(values)
+        if missing:
+            raise ValueError(f"config is missing {sorted(missing)}")
+        return cls(**values)
+
+    def with_overrides(self, *, timesteps: int | None = None, seed: int | None = None) -> TrainConfig:
+        """A copy with the command line's ``--timesteps`` and ``--seed``."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        if timesteps is not None:
+            values["timesteps"] = timesteps
+        if seed is not None:
+            values["seed"] = seed
+        return TrainConfig(**values)
+
+    @property
+    def evaluation_env(self) -> dict[str, Any]:
+        """The env of the periodic evaluation."""
+        if self.evaluation.env is not None:
+            return dict(self.evaluation.env)
+        return {k: v for k, v in self.env.items() if k != "duration"}
+
+    def policy_spec(self) -> PolicySpec:
+        """The description saved beside the models of this run."""
+        return PolicySpec(
+            algorithm=self.algorithm,
+            env=dict(self.env),
+            residual=self.residual,
+            observation_shape=observation_shape(self.residual),
+        )
+
+
+def load_config(path: str | Path) -> TrainConfig:
+    """Read a YAML config.
+
+    :raises FileNotFoundError: no such file.
+    :raises ValueError: not a valid config (see :meth:`TrainConfig.from_dict`).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such config file: {path}")
+    try:
+        return TrainConfig.from_dict(yaml.safe_load(path.read_text()))
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from error
+
+
+#: The metrics of :mod:`mecanum_gym.metrics` that the periodic evaluation logs (means over episodes).
+LOGGED_METRICS = (
+    "position_rmse",
+    "settled_rmse",
+    "disturbance_rmse",
+    "control_energy",
+    "chattering",
+    "terminated",
+)
+
+
+def evaluate_model(
+    model: BaseAlgorithm, spec: PolicySpec, env_kwargs: Mapping[str, Any], seeds: Sequence[int]
+) -> dict[str, float]:
+    """Score ``model`` deterministically with :func:`mecanum_gym.evaluation.evaluate`, one episode a seed.
+
+    :returns: the mean over the episodes of each of :data:`LOGGED_METRICS`.
+    """
+    kwargs = dict(env_kwargs)
+    scenario = kwargs.pop("scenario", "paper")
+    result = evaluate(
+        lambda env: LearnedPolicy(model, spec, env, model.get_vec_normalize_env()), scenario, seeds, kwargs
+    )
+    return {name: result.summary[name]["mean"] for name in LOGGED_METRICS}
+
+
+class TrackingEvalCallback(BaseCallback):
+    """Evaluate on held-out seeds every ``config.evaluation.every`` steps; keep the best model.
+
+    The best model is the one with the lowest mean ``position_rmse`` (the project's main tracking
+    metric); each evaluation is logged to TensorBoard (``eval/*``) and appended to
+    ``evaluations.csv``.
+    """
+
+    def __init__(self, config: TrainConfig, out: Path) -> None:
+        super().__init__()
+        self.config = config
+        self.out = out
+        self.spec = config.policy_spec()
+        self.seeds = [config.evaluation.seed + i for i in range(config.evaluation.episodes)]
+        self.best = math.inf
+        self.csv_path = out / "evaluations.csv"
+        self.next_evaluation = 0
+        self.evaluated_at = -1
+
+    def _on_training_start(self) -> None:
+        every = self.config.evaluation.every
+        self.next_evaluation = (self.num_timesteps // every + 1) * every
+        if self.csv_path.is_file():
+            with self.csv_path.open() as file:
+                errors = [float(row["position_rmse"]) for row in csv.DictReader(file)]
+            self.best = min(errors, default=math.inf)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.next_evaluation:
+            self.evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.evaluated_at != self.num_timesteps:
+            self.evaluate()
+
+    def evaluate(self) -> dict[str, float]:
+        """Evaluate now, log, and save the model if it is the best so far."""
+        every = self.config.evaluation.every
+        self.evaluated_at = self.num_timesteps
+        self.next_evaluation = (self.num_timesteps // every + 1) * every
+        result = evaluate_model(self.model, self.spec, self.config.evaluation_env, self.seeds)
+        for key, value in result.items():
+            self.logger.record(f"eval/{key}", value)
+        new_file = not self.csv_path.is_file()
+        with self.csv_path.open("a", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=["timesteps", *result])
+            if new_file:
+                writer.writeheader()
+            writer.writerow({"timesteps": self.num_timesteps, **result})
+        if result["position_rmse"] < self.best:
+            self.best = result["position_rmse"]
+            save_policy(self.model, self.out / "best_model", self.spec, self.model.get_vec_normalize_env())
+        return result
+
+
+def _companion(checkpoint: Path, kind: str) -> Path | None:
+    """The replay buffer or VecNormalize file that CheckpointCallback saved with ``checkpoint``."""
+    match = re.fullmatch(r"(.*)_(\d+)_steps", checkpoint.stem)
+    if match is None:
+        return None
+    path = checkpoint.with_name(f"{match.group(1)}_{kind}_{match.group(2)}_steps.pkl")
+    return path if path.is_file() else None
+
+
+def check_output(out: str | Path, resume: str | Path | None) -> None:
+    """Check that a fresh run does not mix with an earlier one in ``out``, and that ``resume`` exists.
+
+    :raises ValueError: ``out`` already holds an evaluation log and no checkpoint is resumed.
+    :raises FileNotFoundError: the checkpoint does not exist.
+    """
+    if resume is None and (Path(out) / "evaluations.csv").exists():
+        raise ValueError(f"{out} already holds a run; pass --resume CHECKPOINT or another --out")
+    if resume is not None and not Path(resume).is_file():
+        raise FileNotFoundError(f"no such checkpoint: {resume}")
+
+
+def train(
+    config: TrainConfig, out: str | Path, *, resume: str | Path | None = None, progress_bar: bool = True
+) -> BaseAlgorithm:
+    """Train (or resume) the run of ``config`` into ``out``; returns the final model.
+
+    :param resume: a checkpoint zip; training continues its step count up to ``config.timesteps``.
+    :raises FileNotFoundError: the checkpoint does not exist.
+    :raises ValueError: see :func:`check_output`, or the checkpoint is already at
+        ``config.timesteps`` or beyond.
+    """
+    check_output(out, resume)
+    torch.set_num_threads(1)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cls = algorithm_class(config.algorithm)
+    model: BaseAlgorithm | None = None
+    if resume is not None:
+        resume = Path(resume)
+        model = cls.load(resume, device="cpu", tensorboard_log=str(out / "tb"))
+        if model.num_timesteps >= config.timesteps:
+            raise ValueError(
+                f"checkpoint {resume} is at {model.num_timesteps} steps, "
+                f"not below timesteps={config.timesteps}"
+            )
+    # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
+    env_seed = config.seed + (0 if model is None else model.num_timesteps)
+    venv = make_vec_env(lambda: make_env(config.env, config.residual), n_envs=config.n_envs, seed=env_seed)
+    if config.normalize:
+        stats = None if resume is None else _companion(resume, "vecnormalize")
+        venv = (
+            VecNormalize.load(str(stats), venv)
+            if stats is not None
+            else VecNormalize(venv, norm_obs=True, norm_reward=False)
+        )
+    if model is None:
+        model = make_model(
+            config.algorithm, venv, config.hyperparameters, seed=config.seed,
+            tensorboard_log=str(out / "tb"), zero_init=config.zero_init,
+        )  # fmt: skip
+    else:
+        model.set_env(venv)
+        buffer = _companion(resume, "replay_buffer")  # type: ignore[arg-type]
+        if buffer is not None and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(buffer)
+    callbacks = [
+        CheckpointCallback(
+            save_freq=max(1, config.checkpoint.every // config.n_envs),
+            save_path=str(out / "checkpoints"),
+            save_replay_buffer=config.checkpoint.save_replay_buffer,
+            save_vecnormalize=config.normalize,
+        ),
+        TrackingEvalCallback(config, out),
+    ]
+    model.learn(
+        total_timesteps=config.timesteps - model.num_timesteps,
+        callback=callbacks,
+        progress_bar=progress_bar,
+        reset_num_timesteps=resume is None,
+        tb_log_name=config.name,
+    )
+    save_policy(model, out / "final_model", config.policy_spec(), model.get_vec_normalize_env())
+    venv.close()
+    return model
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The ``mecanum-train`` command."""
+    parser = argparse.ArgumentParser(prog="mecanum-train", description=__doc__.split("\n")[0])
+    parser.add_argument("--config", required=True, help="YAML config, e.g. train/configs/residual_sac.yaml")
+    parser.add_argument("--timesteps", type=int, help="total env steps (replaces the config's)")
+    parser.add_argument("--seed", type=int, help="seed (replaces the config's)")
+    parser.add_argument("--out", help="output directory (default runs/<name>_s<seed>)")
+    parser.add_argument("--resume", help="checkpoint zip to continue from (its step count continues)")
+    parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    args = parser.parse_args(argv)
+    try:
+        config = load_config(args.config).with_overrides(timesteps=args.timesteps, seed=args.seed)
+        out = Path(args.out) if args.out else Path("runs") / f"{config.name}_s{config.seed}"
+        check_output(out, args.resume)
+    except (FileNotFoundError, ValueError) as error:
+        parser.error(str(error))
+    train(config, out, resume=args.resume, progress_bar=not args.no_progress_bar)
+    print(f"saved {out / 'final_model.zip'} and {out / 'best_model.zip'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
