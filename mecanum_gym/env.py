@@ -85,20 +85,21 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | 2   | heading error, wrapped                | -pi          | pi          | rad     |
     | 3   | cos of the measured heading           | -1           | 1           |         |
     | 4   | sin of the measured heading           | -1           | 1           |         |
-    | 5   | reference velocity x                  | -Inf         | Inf         | m/s     |
-    | 6   | reference velocity y                  | -Inf         | Inf         | m/s     |
-    | 7   | reference heading rate                | -Inf         | Inf         | rad/s   |
-    | 8   | reference acceleration x              | -Inf         | Inf         | m/s^2   |
-    | 9   | reference acceleration y              | -Inf         | Inf         | m/s^2   |
-    | 10  | reference heading acceleration        | -Inf         | Inf         | rad/s^2 |
-    | 11  | wheel speed 1 times 0.05              | -Inf         | Inf         | rad/s   |
-    | 12  | wheel speed 2 times 0.05              | -Inf         | Inf         | rad/s   |
-    | 13  | wheel speed 3 times 0.05              | -Inf         | Inf         | rad/s   |
-    | 14  | wheel speed 4 times 0.05              | -Inf         | Inf         | rad/s   |
+    | 5   | reference velocity x                  | -f32max      | f32max      | m/s     |
+    | 6   | reference velocity y                  | -f32max      | f32max      | m/s     |
+    | 7   | reference heading rate                | -f32max      | f32max      | rad/s   |
+    | 8   | reference acceleration x              | -f32max      | f32max      | m/s^2   |
+    | 9   | reference acceleration y              | -f32max      | f32max      | m/s^2   |
+    | 10  | reference heading acceleration        | -f32max      | f32max      | rad/s^2 |
+    | 11  | wheel speed 1 times 0.05              | -f32max      | f32max      | rad/s   |
+    | 12  | wheel speed 2 times 0.05              | -f32max      | f32max      | rad/s   |
+    | 13  | wheel speed 3 times 0.05              | -f32max      | f32max      | rad/s   |
+    | 14  | wheel speed 4 times 0.05              | -f32max      | f32max      | rad/s   |
 
-    The reference entries are those at the time of the observation; sensor noise, if the scenario
-    has any, is on the measured pose and wheel speeds. ``mecanum_gym.observation.decode`` returns
-    the entries in physical units.
+    ``f32max`` is the largest float32 (the conventional bound of an unbounded entry); every entry
+    is clipped to its bounds. The reference entries are those at the time of the observation;
+    sensor noise, if the scenario has any, is on the measured pose and wheel speeds.
+    ``mecanum_gym.observation.decode`` returns the entries in physical units.
 
     ## Rewards
 

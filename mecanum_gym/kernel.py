@@ -28,7 +28,7 @@ import math
 import numba
 import numpy as np
 
-from mecanum_gym.observation import WHEEL_SPEED_SCALE
+from mecanum_gym.observation import FLOAT32_MAX, WHEEL_SPEED_SCALE
 
 # Trajectory rows: [kind, heading0, heading_rate, p0, p1, ...].
 TRAJ_COLS = 24
@@ -378,12 +378,12 @@ def observe(
     obs[3] = math.cos(phi_meas)
     obs[4] = math.sin(phi_meas)
     for i in range(6):
-        obs[5 + i] = ref[3 + i]
+        obs[5 + i] = min(max(ref[3 + i], -FLOAT32_MAX), FLOAT32_MAX)
     for j in range(4):
         w = s[j]
         if sw > 0.0:
             w += sw * counter_normal(key, step, c + 3 + j)
-        obs[11 + j] = w * WHEEL_SPEED_SCALE
+        obs[11 + j] = min(max(w * WHEEL_SPEED_SCALE, -FLOAT32_MAX), FLOAT32_MAX)
     ref_pose[0], ref_pose[1], ref_pose[2] = ref[0], ref[1], ref[2]
     return math.sqrt((ref[0] - s[4]) ** 2 + (ref[1] - s[5]) ** 2)
 

@@ -11,20 +11,22 @@ idx  name            meaning                                     unit    bounds
 2    ``err_phi``     ``phi_d - phi`` wrapped to ``[-pi, pi)``    rad     ``+-pi``
 3    ``cos_phi``     cosine of the measured heading              1       ``[-1, 1]``
 4    ``sin_phi``     sine of the measured heading                1       ``[-1, 1]``
-5    ``ref_vx``      reference world velocity, x                 m/s     unbounded
-6    ``ref_vy``      reference world velocity, y                 m/s     unbounded
-7    ``ref_w``       reference heading rate                      rad/s   unbounded
-8    ``ref_ax``      reference world acceleration, x             m/s^2   unbounded
-9    ``ref_ay``      reference world acceleration, y             m/s^2   unbounded
-10   ``ref_alpha``   reference heading acceleration              rad/s^2 unbounded
-11   ``wheel_1``     measured wheel speed 1 times ``0.05``       rad/s   unbounded
-12   ``wheel_2``     measured wheel speed 2 times ``0.05``       rad/s   unbounded
-13   ``wheel_3``     measured wheel speed 3 times ``0.05``       rad/s   unbounded
-14   ``wheel_4``     measured wheel speed 4 times ``0.05``       rad/s   unbounded
+5    ``ref_vx``      reference world velocity, x                 m/s     f32max
+6    ``ref_vy``      reference world velocity, y                 m/s     f32max
+7    ``ref_w``       reference heading rate                      rad/s   f32max
+8    ``ref_ax``      reference world acceleration, x             m/s^2   f32max
+9    ``ref_ay``      reference world acceleration, y             m/s^2   f32max
+10   ``ref_alpha``   reference heading acceleration              rad/s^2 f32max
+11   ``wheel_1``     measured wheel speed 1 times ``0.05``       rad/s   f32max
+12   ``wheel_2``     measured wheel speed 2 times ``0.05``       rad/s   f32max
+13   ``wheel_3``     measured wheel speed 3 times ``0.05``       rad/s   f32max
+14   ``wheel_4``     measured wheel speed 4 times ``0.05``       rad/s   f32max
 ===  ==============  ==========================================  ======  =====================
 
-The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE` (20 rad/s, 1.8 m/s of rolling, becomes
-1.0) so that every entry is of order one for a learning agent; :func:`decode` undoes it.
+``f32max`` is the largest float32, the conventional bound of an unbounded entry; the kernel
+clips every entry to its bounds. The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE`
+(20 rad/s, 1.8 m/s of rolling, becomes 1.0) so that every entry is of order one for a learning
+agent; :func:`decode` undoes it.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 __all__ = [
+    "FLOAT32_MAX",
     "OBSERVATION_NAMES",
     "OBS_SIZE",
     "WHEEL_SPEED_SCALE",
@@ -54,9 +57,13 @@ OBS_SIZE = len(OBSERVATION_NAMES)
 WHEEL_SPEED_SCALE = 0.05
 
 
+#: The bound of the f32max    entries, as Gymnasium's classic-control envs do it.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def observation_space(error_bound: float) -> spaces.Box:
     """The float32 Box of the table above."""
-    high = np.full(OBS_SIZE, np.inf, dtype=np.float32)
+    high = np.full(OBS_SIZE, FLOAT32_MAX, dtype=np.float32)
     high[0:2] = error_bound
     high[2] = math.pi
     high[3:5] = 1.0

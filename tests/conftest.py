@@ -10,7 +10,9 @@ from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
 
 
-def wheel_speed_loop(env: MecanumTrackEnv, obs: NDArray[np.float32], gain: float = 4.0) -> NDArray[np.float32]:
+def wheel_speed_loop(
+    env: MecanumTrackEnv, obs: NDArray[np.float32], gain: float = 4.0
+) -> NDArray[np.float32]:
     """A minimal closed loop for physics tests: kinematic P on the pose, P on the wheel speeds."""
     d = decode(obs)
     c, s = np.cos(d.heading[0]), np.sin(d.heading[0])

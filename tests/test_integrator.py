@@ -12,7 +12,7 @@ from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
 
 
-def coasting_simulator(control_period: float, robot: RobotParams = RobotParams()) -> BatchSimulator:
+def coasting_simulator(control_period: float, robot: RobotParams) -> BatchSimulator:
     """A robot spinning its wheels at t = 0 with no torque and no disturbance."""
     scenario = make_scenario("nominal", robot=robot, duration=2.0)
     sim = BatchSimulator(scenario, SimulationConfig(control_period=control_period), 1)

@@ -67,7 +67,9 @@ def test_body_to_world_rotates_planar_velocity_only() -> None:
     np.testing.assert_allclose(rot @ np.array([1.0, 0.0, 0.3]), [0.0, 1.0, 0.3], atol=1e-15)
     phis = np.linspace(-3, 3, 7)
     rots = body_to_world(phis)
-    np.testing.assert_allclose(np.einsum("bij,bkj->bik", rots, rots), np.broadcast_to(np.eye(3), (7, 3, 3)), atol=1e-15)
+    np.testing.assert_allclose(
+        np.einsum("bij,bkj->bik", rots, rots), np.broadcast_to(np.eye(3), (7, 3, 3)), atol=1e-15
+    )
 
 
 @pytest.mark.parametrize(
