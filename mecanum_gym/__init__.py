@@ -34,6 +34,9 @@ _LAZY = {
     "episode_metrics": "mecanum_gym.metrics",
     "aggregate_metrics": "mecanum_gym.metrics",
     "EpisodeRecorder": "mecanum_gym.metrics",
+    "batch_metrics": "mecanum_gym.metrics",
+    "evaluate": "mecanum_gym.evaluation",
+    "EvaluationResult": "mecanum_gym.evaluation",
 }
 
 __all__ = ["ENV_ID", "__version__", *_LAZY]

@@ -1,0 +1,205 @@
+"""The batched evaluation against single envs stepped seed by seed, and its input checks."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from mecanum_gym.env import ControlInterface, MecanumTrackEnv
+from mecanum_gym.evaluation import check_seeds, evaluate
+from mecanum_gym.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
+from mecanum_gym.observation import decode
+from mecanum_gym.robot import inverse_kinematics_matrix
+
+
+class IntegratingWheelLoop:
+    """A kinematic P outer loop and a PI wheel-speed loop, batched; its integrators are its memory."""
+
+    def __init__(self, env: ControlInterface, gain: float = 3.0, integral_gain: float = 2.0) -> None:
+        self.jacobian = inverse_kinematics_matrix(env.nominal_robot)
+        self.torque_limit = env.torque_limit
+        self.dt = env.control_period
+        self.gain = gain
+        self.integral_gain = integral_gain
+        self.integral: NDArray[np.float64] | None = None
+        self.starts: list[NDArray[np.bool_]] = []
+
+    def predict(
+        self,
+        observation: NDArray[np.float32],
+        state: Any = None,
+        episode_start: NDArray[np.bool_] | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], Any]:
+        d = decode(observation)
+        if self.integral is None or self.integral.shape[0] != len(d.heading):
+            self.integral = np.zeros((len(d.heading), 4))
+        if episode_start is not None:
+            self.starts.append(np.array(episode_start))
+            self.integral[np.asarray(episode_start)] = 0.0
+        c, s = np.cos(d.heading), np.sin(d.heading)
+        world = d.ref_velocity + 2.0 * d.pose_error
+        body = np.stack(
+            [c * world[:, 0] + s * world[:, 1], -s * world[:, 0] + c * world[:, 1], world[:, 2]], 1
+        )
+        speed_error = body @ self.jacobian.T - d.wheel_speeds
+        self.integral += speed_error * self.dt
+        torque = self.gain * speed_error + self.integral_gain * self.integral
+        return (torque / self.torque_limit).astype(np.float32), state
+
+
+def single_env_episode(
+    seed: int, scenario: str, env_kwargs: dict[str, Any]
+) -> tuple[EpisodeRecorder, MecanumTrackEnv]:
+    env = MecanumTrackEnv(scenario=scenario, **env_kwargs)
+    policy = IntegratingWheelLoop(env)
+    obs, info = env.reset(seed=seed)
+    recorder = EpisodeRecorder()
+    recorder.add(info)
+    start = True
+    while not recorder.ended:
+        action, _ = policy.predict(obs[None], episode_start=np.array([start]))
+        start = False
+        obs, _, _, truncated, info = env.step(action[0])
+        recorder.add(info, truncated=truncated)
+    return recorder, env
+
+
+# A tight error bound makes some of these episodes terminate early (their random start is up to
+# 0.42 m off the path), at the first step or later, so that rows of different lengths are covered.
+ENV_KWARGS = {"duration": 2.0, "error_bound": 0.15}
+SEEDS = [3, 6, 7, 8, 14, 19]
+
+
+def test_vector_evaluation_equals_single_envs_seed_by_seed() -> None:
+    result = evaluate(IntegratingWheelLoop, "randomized", SEEDS, ENV_KWARGS, keep_records=True)
+    assert result.seeds == tuple(SEEDS)
+    lengths = []
+    for i, seed in enumerate(SEEDS):
+        recorder, env = single_env_episode(seed, "randomized", ENV_KWARGS)
+        lengths.append(len(recorder))
+        expected = recorder.arrays()
+        got = result.episode_records(i)
+        assert got["terminated"] == expected["terminated"]
+        for key in RECORD_FIELDS:
+            np.testing.assert_array_equal(got[key], expected[key], err_msg=f"seed {seed}, {key}")
+        np.testing.assert_equal(result.episodes[i], episode_metrics(recorder))
+        assert result.robots[i] == env.sim.robots[0]
+    assert len(set(lengths)) > 1, "the test needs episodes of different lengths"
+    assert min(lengths) == 2 and max(lengths) == 201 and len(set(lengths)) == 3
+    terminated = [m["terminated"] for m in result.episodes]
+    assert 0 < sum(terminated) < len(SEEDS)
+    assert result.summary["terminated"]["mean"] == pytest.approx(sum(terminated) / len(SEEDS))
+
+
+def test_episode_start_and_no_record_past_the_end() -> None:
+    policy_holder: list[IntegratingWheelLoop] = []
+
+    def build(env: ControlInterface) -> IntegratingWheelLoop:
+        policy_holder.append(IntegratingWheelLoop(env))
+        return policy_holder[0]
+
+    result = evaluate(build, "randomized", SEEDS, ENV_KWARGS, keep_records=True)
+    starts = policy_holder[0].starts
+    assert starts[0].all() and not starts[1].any()
+    records = result.records
+    assert records is not None
+    for i, length in enumerate(records["length"]):
+        # Nothing is written after an episode's end (the vector env autoresets that row).
+        assert np.all(records["time"][i, length:] == 0.0)
+        assert records["time"][i, length - 1] == pytest.approx((length - 1) * 0.01)
+        if records["terminated"][i]:
+            # The row restarts one step after it ends, and its policy memory is then cleared.
+            assert starts[length][i]
+
+
+def test_scripted_and_learned_policies_face_the_same_episodes() -> None:
+    from stable_baselines3 import PPO
+
+    env = MecanumTrackEnv(scenario="randomized", duration=1.0)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=0, device="cpu")
+    seeds = [3, 9, 14]
+    learned = evaluate(model, "randomized", seeds, {"duration": 1.0}, deterministic=False, keep_records=True)
+    scripted = evaluate(IntegratingWheelLoop, "randomized", seeds, {"duration": 1.0}, keep_records=True)
+    assert learned.robots == scripted.robots
+    assert len(set(learned.robots)) == len(seeds)
+    a, b = learned.records, scripted.records
+    assert a is not None and b is not None
+    for i in range(len(seeds)):
+        n = min(a["length"][i], b["length"][i])
+        for key in ("time", "reference", "disturbance"):
+            np.testing.assert_array_equal(a[key][i, :n], b[key][i, :n], err_msg=key)
+        np.testing.assert_array_equal(a["pose"][i, 0], b["pose"][i, 0])
+    assert not np.array_equal(a["torque"], b["torque"])
+
+
+def test_same_seeds_give_identical_results() -> None:
+    first = evaluate(IntegratingWheelLoop, "randomized", [1, 2], {"duration": 1.0})
+    second = evaluate(IntegratingWheelLoop, "randomized", [1, 2], {"duration": 1.0})
+    np.testing.assert_equal(first.episodes, second.episodes)
+    other = evaluate(IntegratingWheelLoop, "randomized", [1, 3], {"duration": 1.0})
+    np.testing.assert_equal(first.episodes[0], other.episodes[0])
+    assert first.episodes[1]["position_rmse"] != other.episodes[1]["position_rmse"]
+
+
+def test_summary_and_options_reach_the_metrics() -> None:
+    result = evaluate(
+        IntegratingWheelLoop, "paper", [0], {"duration": 3.0}, settle_time=1.0, disturbance_window=(2.0, 3.0)
+    )
+    assert result.scenario.duration == 3.0
+    records = evaluate(IntegratingWheelLoop, "paper", [0], {"duration": 3.0}, keep_records=True)
+    expected = episode_metrics(records.episode_records(0), settle_time=1.0, disturbance_window=(2.0, 3.0))
+    np.testing.assert_equal(result.episodes[0], expected)
+    assert result.summary["position_rmse"]["mean"] == expected["position_rmse"]
+    assert result.summary["position_rmse"]["n"] == 1 and math.isnan(result.summary["position_rmse"]["ci95"])
+    assert result.records is None
+    with pytest.raises(ValueError, match="keep_records"):
+        result.episode_records(0)
+
+
+@pytest.mark.parametrize(
+    ("seeds", "message"),
+    [
+        ([], "must not be empty"),
+        ([0, 1.5], r"whole numbers \(int\), got \[1.5\]"),
+        ([0, True], "whole numbers"),
+        ([3, -1], r">= 0, got \[-1\]"),
+        ([2, 5, 2], r"duplicates \[2\]"),
+        ("0-9", "list of whole numbers"),
+        (7, "list of whole numbers"),
+    ],
+)
+def test_bad_seeds_are_rejected(seeds: Any, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        check_seeds(seeds)
+    with pytest.raises(ValueError, match=message):
+        evaluate(IntegratingWheelLoop, "paper", seeds)
+
+
+def test_seeds_may_be_any_iterable_of_integers() -> None:
+    assert check_seeds(range(3)) == (0, 1, 2)
+    assert check_seeds(np.array([5, 2])) == (5, 2)
+
+
+def test_bad_scenario_env_arguments_and_policies_are_rejected() -> None:
+    with pytest.raises(ValueError, match="unknown scenario 'moon'"):
+        evaluate(IntegratingWheelLoop, "moon", [0])
+    with pytest.raises(ValueError, match="must not set"):
+        evaluate(IntegratingWheelLoop, "paper", [0], {"num_envs": 3})
+    with pytest.raises(ValueError, match="predict"):
+        evaluate(42, "paper", [0])  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="returned"):
+        evaluate(lambda env: "not a policy", "paper", [0])  # type: ignore[arg-type, return-value]
+
+    class WrongShape:
+        def predict(
+            self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+        ):
+            return np.zeros(4), state
+
+    with pytest.raises(ValueError, match=r"shape \(4,\), expected \(2, 4\)"):
+        evaluate(WrongShape(), "paper", [0, 1], {"duration": 0.1})
