@@ -48,7 +48,8 @@ def test_smoke_training_gives_a_loadable_model(name: str, tmp_path: Path) -> Non
     with (tmp_path / "evaluations.csv").open() as file:
         rows = list(csv.DictReader(file))
     steps = [int(row["timesteps"]) for row in rows]
-    assert steps[0] >= 150 and steps == sorted(steps) and steps[-1] == model.num_timesteps
+    assert steps[0] == 0 and steps[-1] == model.num_timesteps and len(steps) >= 3
+    assert steps == sorted(steps) and 150 <= steps[1] < 300
     best = min(rows, key=lambda row: float(row["position_rmse"]))
     assert all(np.isfinite(float(row["position_rmse"])) for row in rows)
     assert list((tmp_path / "checkpoints").glob("rl_model_*_steps.zip"))
@@ -71,7 +72,7 @@ def test_resumed_run_continues_the_step_count(tmp_path: Path) -> None:
     assert resumed.replay_buffer.size() >= 150
     with (tmp_path / "evaluations.csv").open() as file:
         steps = [int(row["timesteps"]) for row in csv.DictReader(file)]
-    assert steps == [150, 300, 300, 450]
+    assert steps == [0, 150, 300, 300, 450]
 
 
 def test_resume_needs_steps_left(tmp_path: Path) -> None:

@@ -267,7 +267,9 @@ def evaluate_model(
 
 
 class TrackingEvalCallback(BaseCallback):
-    """Evaluate on held-out seeds every ``config.evaluation.every`` steps; keep the best model.
+    """Evaluate on held-out seeds at the start, every ``config.evaluation.every`` steps and at the end.
+
+    Keeps the best model.
 
     The best model is the one with the lowest mean ``position_rmse`` (the project's main tracking
     metric); each evaluation is logged to TensorBoard (``eval/*``) and appended to
@@ -288,7 +290,9 @@ class TrackingEvalCallback(BaseCallback):
     def _on_training_start(self) -> None:
         every = self.config.evaluation.every
         self.next_evaluation = (self.num_timesteps // every + 1) * every
-        if self.csv_path.is_file():
+        if self.num_timesteps == 0:
+            self.evaluate()  # the untrained agent: for a zero-initialised residual, its base controller
+        elif self.csv_path.is_file():
             with self.csv_path.open() as file:
                 errors = [float(row["position_rmse"]) for row in csv.DictReader(file)]
             self.best = min(errors, default=math.inf)
@@ -380,7 +384,7 @@ def train(
     if model is None:
         model = make_model(
             config.algorithm, venv, config.hyperparameters, seed=config.seed,
-            tensorboard_log=str(out / "tb"), zero_init=config.zero_init,
+            tensorboard_log=str(out / "tb"), zero_init=config.zero_init, verbose=1,
         )  # fmt: skip
     else:
         model.set_env(venv)

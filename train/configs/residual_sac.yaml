@@ -3,7 +3,7 @@
 # evaluation runs whole 30 s episodes on seeds 20000-20007 (model selection only).
 name: residual_sac
 algorithm: sac
-timesteps: 150000
+timesteps: 120000
 seed: 0
 env:
   scenario: randomized

@@ -1,7 +1,7 @@
 # Residual TD3 on top of NNASMC, trained on the randomized scenario (see residual_sac.yaml).
 name: residual_td3
 algorithm: td3
-timesteps: 150000
+timesteps: 120000
 seed: 0
 env:
   scenario: randomized

@@ -1,7 +1,7 @@
 # Pure TD3 (no base controller), trained on the randomized scenario (see residual_sac.yaml).
 name: td3
 algorithm: td3
-timesteps: 150000
+timesteps: 120000
 seed: 0
 env:
   scenario: randomized
