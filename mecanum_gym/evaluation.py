@@ -122,7 +122,8 @@ def evaluate(
 
     The episodes run side by side in a :class:`mecanum_gym.vector_env.MecanumTrackVectorEnv`;
     each is recorded from its reset to its end (truncation or early termination), nothing after.
-    The policy gets ``episode_start`` true at the first step.
+    The policy gets ``episode_start`` true at the first step. A step with a torque at the
+    scenario's limit counts as saturated.
 
     :param policy: a :class:`Policy`, or a callable that builds one from the vector env.
     :param scenario: a preset name, a mapping or a :class:`mecanum_gym.Scenario`.
@@ -158,6 +159,7 @@ def evaluate(
         records["terminated"],
         settle_time=settle_time,
         disturbance_window=disturbance_window,
+        torque_limit=env.torque_limit,
     )
     episodes = tuple({name: float(values[i]) for name, values in metrics.items()} for i in range(len(seeds)))
     return EvaluationResult(

@@ -22,7 +22,7 @@ metric                   unit       definition
 ``settled_rmse``         m          ``position_rmse`` over the records with ``t >= settle_time``
 ``control_energy``       N^2 m^2 s  ``sum_k ||u_k||^2 (t_k - t_{k-1})``, exact for held torques
 ``peak_torque``          N m        ``max_k max_j |u_kj|``
-``saturation_fraction``  1          fraction of the steps with a clipped action entry
+``saturation_fraction``  1          fraction of the steps at the torque limit (see below)
 ``chattering``           N m        ``mean_k mean_j |u_kj - u_(k-1)j|`` over consecutive steps
 ``terminated``           1          1 if the episode ended early (error bound, non-finite state)
 ``duration``             s          time of the last record
@@ -35,6 +35,11 @@ A window given as ``(start, end)`` seconds takes the records with ``start <= t <
 start transient: the paper's robot starts 1 m off the path and needs a few seconds to reach it,
 hence the default :data:`DEFAULT_SETTLE_TIME` of 5 s. An episode that terminated early is scored
 on the records it has; ``terminated`` and ``duration`` tell.
+
+A step is saturated if the env clipped an action entry (``info["saturated"]``) or, when the
+``torque_limit`` is given, if a wheel torque reached it: policies that clip their own action to
+``[-1, 1]`` (the scripted controllers, SB3 models) never get clipped by the env, yet run at the
+limit.
 """
 
 from __future__ import annotations
@@ -153,7 +158,9 @@ def inferred_disturbance_window(time: ArrayLike, disturbance: ArrayLike) -> tupl
     return float(time[disturbed[0]]), float(time[disturbed[-1]])
 
 
-def _check_options(settle_time: float, disturbance_window: tuple[float, float] | None) -> None:
+def _check_options(
+    settle_time: float, disturbance_window: tuple[float, float] | None, torque_limit: float | None
+) -> None:
     if isinstance(settle_time, bool) or not isinstance(settle_time, (int, float, np.integer, np.floating)):
         raise ValueError(f"settle_time must be a number of seconds, got {settle_time!r}")
     if not (0.0 <= settle_time < math.inf):
@@ -165,6 +172,12 @@ def _check_options(settle_time: float, disturbance_window: tuple[float, float] |
                 "disturbance_window must be (start, end) seconds with start <= end, "
                 f"got {disturbance_window!r}"
             )
+    if torque_limit is not None and not (
+        isinstance(torque_limit, (int, float, np.integer, np.floating))
+        and not isinstance(torque_limit, bool)
+        and 0.0 < torque_limit < math.inf
+    ):
+        raise ValueError(f"torque_limit must be a finite number > 0 or None, got {torque_limit!r}")
 
 
 def _safe_ratio(num: NDArray[np.float64], den: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -190,6 +203,7 @@ def _equal_length_metrics(
     terminated: NDArray[np.bool_],
     settle_time: float,
     disturbance_window: tuple[float, float] | None,
+    torque_limit: float | None,
 ) -> dict[str, NDArray[np.float64]]:
     """The metrics of ``B`` episodes of ``L >= 2`` records each; arrays of shape ``(B, L, ...)``."""
     time = arrays["time"]
@@ -209,6 +223,9 @@ def _equal_length_metrics(
         in_window = (time >= start - TIME_TOLERANCE) & (time <= end + TIME_TOLERANCE)
     dist_rmse, dist_max = _masked_rmse_max(error, in_window)
     settled_rmse, _ = _masked_rmse_max(error, time >= settle_time - TIME_TOLERANCE)
+    saturated = arrays["saturated"][:, 1:]
+    if torque_limit is not None:
+        saturated = saturated | (np.max(np.abs(torque), axis=2) >= torque_limit * (1.0 - 1e-12))
     if torque.shape[1] >= 2:
         chattering = np.mean(np.abs(np.diff(torque, axis=1)), axis=(1, 2))
     else:
@@ -223,7 +240,7 @@ def _equal_length_metrics(
         "settled_rmse": settled_rmse,
         "control_energy": np.sum(np.sum(torque**2, axis=2) * dt, axis=1),
         "peak_torque": np.max(np.abs(torque), axis=(1, 2)),
-        "saturation_fraction": np.mean(arrays["saturated"][:, 1:], axis=1, dtype=np.float64),
+        "saturation_fraction": np.mean(saturated, axis=1, dtype=np.float64),
         "chattering": chattering,
         "terminated": terminated.astype(np.float64),
         "duration": time[:, -1].astype(np.float64),
@@ -258,6 +275,7 @@ def batch_metrics(
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
     disturbance_window: tuple[float, float] | None = None,
+    torque_limit: float | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """The metrics of a batch of episodes, padded to a common number of records.
 
@@ -268,10 +286,11 @@ def batch_metrics(
     :param terminated: ``(B,)`` whether each episode ended early (default: none).
     :param settle_time: see :func:`episode_metrics`.
     :param disturbance_window: see :func:`episode_metrics`.
+    :param torque_limit: see :func:`episode_metrics`.
     :return: each metric of :data:`METRICS` as a ``(B,)`` array.
     :raises ValueError: missing or malformed arrays, bad lengths or options.
     """
-    _check_options(settle_time, disturbance_window)
+    _check_options(settle_time, disturbance_window, torque_limit)
     data = _check_arrays(arrays, batched=True)
     batch, size = data["time"].shape
     lengths = np.full(batch, size) if lengths is None else np.asarray(lengths)
@@ -290,8 +309,9 @@ def batch_metrics(
         part = {key: value[rows, :length] for key, value in data.items()}
         if np.any(np.diff(part["time"], axis=1) <= 0.0):
             raise ValueError("record times must increase strictly within an episode")
-        for name, values in _equal_length_metrics(part, ended[rows], settle_time, disturbance_window).items():
-            out[name][rows] = values
+        values = _equal_length_metrics(part, ended[rows], settle_time, disturbance_window, torque_limit)
+        for name, value in values.items():
+            out[name][rows] = value
     return out
 
 
@@ -300,6 +320,7 @@ def episode_metrics(
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
     disturbance_window: tuple[float, float] | None = None,
+    torque_limit: float | None = None,
 ) -> dict[str, float]:
     """The metrics of one episode (see the module docstring for their definitions).
 
@@ -309,6 +330,8 @@ def episode_metrics(
         ``termination_reason``.
     :param settle_time: ``settled_rmse`` uses the records with ``t >= settle_time``, s.
     :param disturbance_window: ``(start, end)`` s; None infers it from the records.
+    :param torque_limit: the env's torque limit, N m: steps with a torque at it count as
+        saturated (None: only the steps the env flagged).
     :return: ``{metric: value}`` for every metric of :data:`METRICS`; NaN where undefined.
     :raises ValueError: missing or malformed records (fewer than two, times not increasing, NaN),
         or a bad option.
@@ -334,6 +357,7 @@ def episode_metrics(
         [bool(terminated)],
         settle_time=settle_time,
         disturbance_window=disturbance_window,
+        torque_limit=torque_limit,
     )
     return {name: float(value[0]) for name, value in values.items()}
 

@@ -87,7 +87,7 @@ def test_vector_evaluation_equals_single_envs_seed_by_seed() -> None:
         assert got["terminated"] == expected["terminated"]
         for key in RECORD_FIELDS:
             np.testing.assert_array_equal(got[key], expected[key], err_msg=f"seed {seed}, {key}")
-        np.testing.assert_equal(result.episodes[i], episode_metrics(recorder))
+        np.testing.assert_equal(result.episodes[i], episode_metrics(recorder, torque_limit=env.torque_limit))
         assert result.robots[i] == env.sim.robots[0]
     assert len(set(lengths)) > 1, "the test needs episodes of different lengths"
     assert min(lengths) == 2 and max(lengths) == 201 and len(set(lengths)) == 3
@@ -152,7 +152,9 @@ def test_summary_and_options_reach_the_metrics() -> None:
     )
     assert result.scenario.duration == 3.0
     records = evaluate(IntegratingWheelLoop, "paper", [0], {"duration": 3.0}, keep_records=True)
-    expected = episode_metrics(records.episode_records(0), settle_time=1.0, disturbance_window=(2.0, 3.0))
+    expected = episode_metrics(
+        records.episode_records(0), settle_time=1.0, disturbance_window=(2.0, 3.0), torque_limit=30.0
+    )
     np.testing.assert_equal(result.episodes[0], expected)
     assert result.summary["position_rmse"]["mean"] == expected["position_rmse"]
     assert result.summary["position_rmse"]["n"] == 1 and math.isnan(result.summary["position_rmse"]["ci95"])

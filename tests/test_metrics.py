@@ -130,6 +130,21 @@ def test_saturated_fraction_leaves_out_the_reset_record() -> None:
     assert episode_metrics(records)["saturation_fraction"] == pytest.approx(3 / 8)
 
 
+def test_torque_at_the_limit_counts_as_saturated_when_the_limit_is_given() -> None:
+    records = synthetic(steps=4)
+    records["torque"][1:] = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, -30.0, 0.0, 0.0],
+        [0.0, 0.0, 29.9, 0.0],
+        [30.0, 0, 0, 0],
+    ]
+    records["saturated"][1] = True
+    assert episode_metrics(records)["saturation_fraction"] == 0.25
+    assert episode_metrics(records, torque_limit=30.0)["saturation_fraction"] == 0.75
+    with pytest.raises(ValueError, match="torque_limit"):
+        episode_metrics(records, torque_limit=0.0)
+
+
 def test_disturbance_window_inferred_and_given() -> None:
     steps, dt = 100, 0.1
     records = synthetic(steps=steps, dt=dt)
@@ -256,6 +271,8 @@ def test_metrics_of_a_simulated_episode_follow_the_held_torque() -> None:
         assert m["peak_torque"] == pytest.approx(np.max(np.abs(torque)), rel=1e-6)
         assert m["chattering"] == 0.0
         assert m["saturation_fraction"] == (1.0 if clipped else 0.0)
+        at_limit = episode_metrics(recorder, torque_limit=20.0)["saturation_fraction"]
+        assert at_limit == (1.0 if clipped else 0.0)
         assert m["duration"] == pytest.approx(0.5)
 
 
