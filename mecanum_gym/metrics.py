@@ -124,7 +124,7 @@ MAIN_METRICS: tuple[str, ...] = (
     "position_rmse",
     "settled_rmse",
     "disturbance_rmse",
-    "max_position_error",
+    "disturbance_max",
     "control_energy",
     "chattering",
     "saturation_fraction",
@@ -559,10 +559,11 @@ def aggregate_metrics(
             higher_is_worse = METRICS[name].higher_is_worse if name in METRICS else True
             ordered = np.sort(values)
             worst = ordered[::-1] if higher_is_worse else ordered
-            stats["mean"] = float(np.mean(values))
+            # Identical values (a deterministic scenario) have exactly their value as mean and 0 spread.
+            stats["mean"] = float(values[0]) if ordered[0] == ordered[-1] else float(np.mean(values))
             stats["cvar"] = float(np.mean(worst[: max(1, math.ceil(cvar_fraction * n - 1e-9))]))
         if n >= 2:
-            stats["std"] = float(np.std(values, ddof=1))
+            stats["std"] = 0.0 if ordered[0] == ordered[-1] else float(np.std(values, ddof=1))
             stats["ci95"] = student_t_quantile(0.975, n - 1) * stats["std"] / math.sqrt(n)
         out[name] = stats
     return out

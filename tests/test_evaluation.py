@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,6 +17,8 @@ from mecanum_gym.evaluation import check_seeds, evaluate
 from mecanum_gym.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
 from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
+from train.evaluate import main as evaluate_main
+from train.evaluate import parse_seeds
 
 
 class IntegratingWheelLoop:
@@ -205,3 +210,100 @@ def test_bad_scenario_env_arguments_and_policies_are_rejected() -> None:
 
     with pytest.raises(ValueError, match=r"shape \(4,\), expected \(2, 4\)"):
         evaluate(WrongShape(), "paper", [0, 1], {"duration": 0.1})
+
+
+def test_parse_seeds() -> None:
+    assert parse_seeds(["0-3"]) == [0, 1, 2, 3]
+    assert parse_seeds(["0-2,7", "10"]) == [0, 1, 2, 7, 10]
+    for bad, message in (
+        ("3-1", "reversed"),
+        ("a", "ranges like"),
+        ("-1", "ranges like"),
+        ("0-2,1", "duplicates"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            parse_seeds([bad])
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open() as file:
+        return list(csv.DictReader(file))
+
+
+def test_mecanum_eval_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import baselines
+
+    argv = ["--policy", "pid", "nnasmc", "--scenario", "paper", "randomized", "--seeds", "0-2"]
+    assert evaluate_main([*argv, "--duration", "1", "--out", str(tmp_path)]) == 0
+    table = capsys.readouterr().out.strip().splitlines()
+    assert len(table) == 2 + 4 and table[2].startswith("| pid | paper | 3 | 0 |")
+    rows = read_csv(tmp_path / "episodes.csv")
+    assert [(r["policy"], r["scenario"], r["seed"]) for r in rows] == [
+        (p, s, str(seed)) for p in ("pid", "nnasmc") for s in ("paper", "randomized") for seed in range(3)
+    ]
+    # A row recomputed independently: the controller stepped in a single env.
+    env = MecanumTrackEnv(scenario="randomized", duration=1.0)
+    policy = baselines.make("nnasmc", env)
+    obs, info = env.reset(seed=2)
+    recorder = EpisodeRecorder()
+    recorder.add(info)
+    start = True
+    while not recorder.ended:
+        action, _ = policy.predict(obs, episode_start=np.array([start]))
+        start = False
+        obs, _, _, truncated, info = env.step(action)
+        recorder.add(info, truncated=truncated)
+    expected = episode_metrics(recorder, torque_limit=env.torque_limit)
+    row = next(r for r in rows if (r["policy"], r["scenario"], r["seed"]) == ("nnasmc", "randomized", "2"))
+    for name, value in expected.items():
+        if math.isnan(value):
+            assert row[name] == ""
+        else:
+            assert float(row[name]) == pytest.approx(value, rel=1e-9, abs=1e-15), name
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["settings"]["seeds"] == [0, 1, 2]
+    stats = summary["results"]["pid"]["randomized"]["position_rmse"]
+    values = [
+        float(r["position_rmse"]) for r in rows if (r["policy"], r["scenario"]) == ("pid", "randomized")
+    ]
+    assert stats["mean"] == pytest.approx(np.mean(values), rel=1e-12) and stats["n"] == 3
+    # No disturbance within 1 s of the paper scenario: undefined, written as null.
+    assert summary["results"]["pid"]["paper"]["disturbance_rmse"]["mean"] is None
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "lqr"], "unknown policy 'lqr'"),
+        (["--policy", "missing/model.zip"], "unknown policy 'missing/model.zip'"),
+        (["--policy", "pid", "--scenario", "moon"], "unknown scenario 'moon'"),
+        (["--policy", "pid", "--seeds", "9-2"], "reversed"),
+        (["--policy", "pid", "pid"], "given once"),
+        (["--policy", "pid", "--control-period", "-0.01"], "control_period must be > 0"),
+    ],
+)
+def test_mecanum_eval_rejects_bad_input(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert evaluate_main([*argv, "--duration", "0.1", "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "episodes.csv").exists()
+
+
+def test_mecanum_eval_scores_a_saved_model(tmp_path: Path) -> None:
+    """A saved residual model whose residual is zero scores exactly as its base controller."""
+    from stable_baselines3 import PPO
+
+    from agents import PolicySpec, ResidualSpec, make_env, save_policy, zero_last_layer
+
+    env_kwargs = {"scenario": "paper", "duration": 1.0}
+    residual = ResidualSpec(base="nnasmc")
+    model = PPO("MlpPolicy", make_env(env_kwargs, residual), n_steps=64, batch_size=64, seed=0, device="cpu")
+    zero_last_layer(model)
+    path = save_policy(model, tmp_path / "zero_residual.zip", PolicySpec("ppo", env_kwargs, residual))
+    argv = ["--policy", "nnasmc", str(path), "--scenario", "randomized", "--seeds", "0-2", "--duration", "1"]
+    assert evaluate_main([*argv, "--out", str(tmp_path / "out")]) == 0
+    rows = read_csv(tmp_path / "out" / "episodes.csv")
+    base = [{k: v for k, v in r.items() if k != "policy"} for r in rows if r["policy"] == "nnasmc"]
+    learned = [{k: v for k, v in r.items() if k != "policy"} for r in rows if r["policy"] == str(path)]
+    assert len(base) == 3 and learned == base

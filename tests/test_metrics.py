@@ -295,6 +295,13 @@ def test_aggregate_against_numpy_and_scipy() -> None:
     assert absent["n"] == 0 and all(math.isnan(absent[key]) for key in ("mean", "std", "ci95", "cvar"))
 
 
+def test_aggregate_of_identical_episodes_is_exact() -> None:
+    value = 0.2563836216590499  # np.mean of ten copies of it is not exactly it
+    stats = aggregate_metrics([{"iae": value}] * 10)["iae"]
+    assert stats["mean"] == stats["cvar"] == value
+    assert stats["std"] == 0.0 and stats["ci95"] == 0.0
+
+
 def test_aggregate_of_few_episodes() -> None:
     one = aggregate_metrics([{"iae": 2.0}])["iae"]
     assert one["mean"] == one["cvar"] == 2.0 and one["n"] == 1

@@ -1,0 +1,1 @@
+"""Command-line entry points: ``mecanum-train``, ``mecanum-eval`` and ``mecanum-paper``."""
