@@ -39,6 +39,7 @@ __all__ = [
     "NamedPolicy",
     "evaluate_all",
     "format_stat",
+    "json_safe",
     "load_learned_policy",
     "main",
     "markdown_table",
@@ -174,7 +175,7 @@ def evaluate_all(
             )
             if log:
                 print(
-                    f"{policy.label} on {scenario}: {len(scenario_seeds)} episodes in "
+                    f"{policy.label} on {scenario}: {len(scenario_seeds)} episode(s) in "
                     f"{time.perf_counter() - start:.1f} s",
                     file=sys.stderr,
                 )
@@ -214,14 +215,14 @@ def write_episodes_csv(path: Path, results: Results) -> None:
                 writer.writerow([label, scenario, seed, *values])
 
 
-def _json_safe(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
     """``value`` with NaN floats replaced by None (JSON has no NaN)."""
     if isinstance(value, float) and math.isnan(value):
         return None
     if isinstance(value, Mapping):
-        return {key: _json_safe(item) for key, item in value.items()}
+        return {key: json_safe(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_json_safe(item) for item in value]
+        return [json_safe(item) for item in value]
     return value
 
 
@@ -235,7 +236,7 @@ def write_summary_json(path: Path, results: Results, settings: Mapping[str, Any]
         "metrics": {k: v.unit for k, v in METRICS.items()},
         "results": summary,
     }
-    path.write_text(json.dumps(_json_safe(document), indent=2) + "\n")
+    path.write_text(json.dumps(json_safe(document), indent=2) + "\n")
 
 
 def env_arguments(control_period: float | None, duration: float | None) -> dict[str, Any]:
