@@ -1,0 +1,1 @@
+"""Speed benchmarks of MecanumTrack; ``python -m benchmarks.run_all`` prints every figure."""

@@ -1,0 +1,163 @@
+"""Env steps per second: the single env against CartPole, the native vector env against
+``SyncVectorEnv``, and both with numba's JIT turned off.
+
+Every loop is warmed up first (the first call compiles the kernel) and calibrated so that one
+repetition runs about ``seconds``; its rate is steps over wall time. Resets on episode ends are
+part of the loop. Loops compared in a ratio alternate repetition by repetition, so that a change
+in the machine's load falls on both.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import mecanum_gym
+from benchmarks.timing import Report, Sample, calibrate, interleaved, run_child
+
+CARTPOLE_ID = "CartPole-v1"
+
+
+class EpisodeLoop:
+    """``gym.make(env_id)`` stepped with a fixed action, reset on episode end.
+
+    :param env_id: ``MecanumTrack-v0`` (zero torques) or ``CartPole-v1`` (action 0).
+    :param seconds: the duration of one repetition, s.
+    """
+
+    def __init__(self, env_id: str, seconds: float) -> None:
+        self.env = gym.make(env_id)
+        self.env.reset(seed=0)
+        self.action: Any = 0 if env_id == CARTPOLE_ID else np.zeros(4, dtype=np.float32)
+        self.steps = calibrate(self._run, seconds)
+
+    def _run(self, steps: int) -> float:
+        env, action = self.env, self.action
+        start = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        return time.perf_counter() - start
+
+    def rate(self) -> float:
+        """Steps per second of one repetition."""
+        return self.steps / self._run(self.steps)
+
+
+class VectorLoop:
+    """``gym.make_vec(..., vectorization_mode=mode)`` stepped with pre-drawn random actions.
+
+    The actions, one ``(num_envs, 4)`` array per step, are drawn before any timed repetition.
+
+    :param num_envs: the batch size.
+    :param mode: ``"vector_entry_point"`` (the native vector env) or ``"sync"``.
+    :param seconds: the duration of one repetition, s.
+    """
+
+    def __init__(self, num_envs: int, mode: str, seconds: float, seed: int = 0) -> None:
+        self.num_envs = num_envs
+        self.env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode)
+        self.env.reset(seed=seed)
+        self._rng = np.random.default_rng(seed)
+        self._actions: list[np.ndarray] = []
+        self.steps = calibrate(self._run, seconds)
+        self._run(self.steps)  # draws the rest of the actions
+
+    def _run(self, steps: int) -> float:
+        while len(self._actions) < steps:
+            self._actions.append(self._rng.uniform(-1.0, 1.0, size=(self.num_envs, 4)).astype(np.float32))
+        env, actions = self.env, self._actions
+        start = time.perf_counter()
+        for k in range(steps):
+            env.step(actions[k])
+        return time.perf_counter() - start
+
+    def rate(self) -> float:
+        """Env-steps per second of one repetition."""
+        return self.steps * self.num_envs / self._run(self.steps)
+
+
+def single_env_rates(env_id: str, repeats: int, seconds: float) -> list[float]:
+    """Steps per second of an :class:`EpisodeLoop`, one per repetition (subprocess entry point)."""
+    loop = EpisodeLoop(env_id, seconds)
+    return [loop.rate() for _ in range(repeats)]
+
+
+def vector_rates(num_envs: int, mode: str, repeats: int, seconds: float) -> list[float]:
+    """Env-steps per second of a :class:`VectorLoop`, one per repetition (subprocess entry point)."""
+    loop = VectorLoop(num_envs, mode, seconds)
+    return [loop.rate() for _ in range(repeats)]
+
+
+def single_env_vs_cartpole(report: Report, repeats: int, seconds: float) -> None:
+    """Single ``MecanumTrack-v0`` against CartPole-v1 through ``gym.make``, the same loop."""
+    ours, cartpole = interleaved(
+        [EpisodeLoop(mecanum_gym.ENV_ID, seconds).rate, EpisodeLoop(CARTPOLE_ID, seconds).rate], repeats
+    )
+    ratios = Sample(tuple(m / c for m, c in zip(ours.values, cartpole.values, strict=True)))
+    report.line(f"gym.make({mecanum_gym.ENV_ID!r}), zero action", ours.format(" steps/s"))
+    report.line(f"gym.make({CARTPOLE_ID!r}), action 0", cartpole.format(" steps/s"))
+    report.line("ratio MecanumTrack / CartPole (per rep pair)", ratios.format("x", prefixes=False))
+    report.check("single env >= 0.4x CartPole-v1", f"{ratios.median:.2f}x", ratios.median >= 0.4)
+
+
+def vector_env(
+    report: Report, native_sizes: tuple[int, ...], sync_sizes: tuple[int, ...], repeats: int, seconds: float
+) -> None:
+    """The native vector env at ``native_sizes`` robots, against ``SyncVectorEnv`` at ``sync_sizes``."""
+    for n in sorted(set(native_sizes) | set(sync_sizes)):
+        modes = [mode for mode, sizes in (("native", native_sizes), ("sync", sync_sizes)) if n in sizes]
+        loops = [
+            VectorLoop(n, "vector_entry_point" if mode == "native" else "sync", seconds) for mode in modes
+        ]
+        samples = dict(zip(modes, interleaved([loop.rate for loop in loops], repeats), strict=True))
+        for loop in loops:
+            loop.env.close()
+        del loops  # SyncVectorEnv at large N holds hundreds of MB
+        if "native" in samples:
+            report.line(f"native vector env, N = {n}", samples["native"].format(" env-steps/s"))
+        if "sync" in samples:
+            report.line(f"SyncVectorEnv over the single env, N = {n}", samples["sync"].format(" env-steps/s"))
+        if len(samples) == 2:
+            ratios = Sample(
+                tuple(a / b for a, b in zip(samples["native"].values, samples["sync"].values, strict=True))
+            )
+            report.line(f"ratio native / sync at N = {n} (per rep pair)", ratios.format("x", prefixes=False))
+            if n == 16384:
+                report.check(
+                    "native vs sync at N = 16384 >= 20x", f"{ratios.median:.1f}x", ratios.median >= 20
+                )
+        if n == 16384 and "native" in samples:
+            rate = samples["native"].median
+            report.check(
+                "native vector env at N = 16384 >= 2M env-steps/s", f"{rate / 1e6:.2f}M/s", rate >= 2e6
+            )
+
+
+def without_jit(report: Report, repeats: int, seconds: float) -> None:
+    """The single-env loop and the native vector env at N = 1024, each in a subprocess with numba's
+    JIT on and with ``NUMBA_DISABLE_JIT=1`` (the same kernel source run by the Python interpreter).
+    """
+    loops = {
+        "single env": ("single_env_rates", {"env_id": mecanum_gym.ENV_ID}, " steps/s"),
+        "native vector env, N = 1024": (
+            "vector_rates",
+            {"num_envs": 1024, "mode": "vector_entry_point"},
+            " env-steps/s",
+        ),
+    }
+    for label, (function, kwargs, unit) in loops.items():
+        rates = {}
+        for jit, env in (
+            ("compiled", {"NUMBA_DISABLE_JIT": ""}),
+            ("pure Python", {"NUMBA_DISABLE_JIT": "1"}),
+        ):
+            args = {**kwargs, "repeats": repeats, "seconds": seconds}
+            rates[jit] = Sample(tuple(run_child("env_throughput", function, args, env=env)))
+            report.line(f"{label}, {jit} kernel (subprocess)", rates[jit].format(unit))
+        ratio = rates["compiled"].median / rates["pure Python"].median
+        report.line(f"{label}: ratio compiled / pure Python", f"{ratio:.0f}x (medians)")

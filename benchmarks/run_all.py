@@ -1,0 +1,153 @@
+"""Every speed figure of MecanumTrack in one run, with the targets it is held to.
+
+Usage::
+
+    python -m benchmarks.run_all            # the full set (about 5-10 minutes on 2 cores)
+    python -m benchmarks.run_all --quick    # fewer sizes and repetitions (a minute or two)
+    python -m benchmarks.run_all --only vector memory
+
+from the repository's root.
+
+Figures are medians over repetitions with their min-max; ratios compare runs made in the same
+invocation. Timings on a machine shared with other work vary: the load average is printed at the
+start and the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium
+import numba
+import numpy as np
+
+from benchmarks import env_throughput, evaluation_speed, memory, sb3_throughput, startup
+from benchmarks.timing import Report
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How much each section measures.
+
+    :param repeats: repetitions of in-process timings.
+    :param seconds: approximate duration of one repetition of a step loop, s.
+    :param process_repeats: fresh processes per start-up figure.
+    :param compile_repeats: fresh-cache compilations (each followed by a cached start).
+    :param native_sizes: robots of the native vector env.
+    :param sync_sizes: envs of ``SyncVectorEnv``.
+    :param memory_sizes: robots of the memory runs.
+    :param eval_repeats: in-process repetitions of the evaluation.
+    :param eval_fresh_repeats: fresh-process repetitions of the evaluation.
+    :param ppo_n_steps: PPO rollout length per env.
+    :param ppo_rollouts: PPO rollouts per run.
+    """
+
+    repeats: int
+    seconds: float
+    process_repeats: int
+    compile_repeats: int
+    native_sizes: tuple[int, ...]
+    sync_sizes: tuple[int, ...]
+    memory_sizes: tuple[int, ...]
+    eval_repeats: int
+    eval_fresh_repeats: int
+    ppo_n_steps: int
+    ppo_rollouts: int
+
+
+FULL = Settings(
+    repeats=7,
+    seconds=0.3,
+    process_repeats=7,
+    compile_repeats=5,
+    native_sizes=(1, 64, 1024, 16384),
+    sync_sizes=(64, 16384),
+    memory_sizes=(1024, 4096, 16384, 65536),
+    eval_repeats=5,
+    eval_fresh_repeats=3,
+    ppo_n_steps=64,
+    ppo_rollouts=50,
+)
+QUICK = Settings(
+    repeats=5,
+    seconds=0.1,
+    process_repeats=5,
+    compile_repeats=1,
+    native_sizes=(1, 64, 1024, 16384),
+    sync_sizes=(64,),
+    memory_sizes=(1024, 4096, 16384),
+    eval_repeats=2,
+    eval_fresh_repeats=1,
+    ppo_n_steps=64,
+    ppo_rollouts=8,
+)
+
+#: Every target, for the summary of those a run leaves out (a section or a size not run).
+TARGETS = (
+    "single env >= 0.4x CartPole-v1",
+    "native vector env at N = 16384 >= 2M env-steps/s",
+    "native vs sync at N = 16384 >= 20x",
+    "evaluation of 3 controllers x 100 seeds <= 10 s end to end",
+)
+
+
+def header() -> None:
+    """The machine and the versions that ran."""
+    with open("/proc/cpuinfo") as f:  # Linux; the benchmarks read ru_maxrss the Linux way too
+        cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "?")
+    print("# MecanumTrack benchmarks")
+    print(f"  machine: {os.cpu_count()} CPUs ({len(os.sched_getaffinity(0))} usable), {cpu}")
+    versions = f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}"
+    print(f"  {versions}, gymnasium {gymnasium.__version__}")
+    threads = f"numba threads {numba.config.NUMBA_NUM_THREADS}, layer {numba.config.THREADING_LAYER}"
+    blas = os.environ.get("OPENBLAS_CORETYPE", "(unset)")
+    print(f"  {threads}; OPENBLAS_CORETYPE={blas} (the kernel uses no BLAS)")
+    print(f"  load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    sections: dict[str, Callable[[Report, Settings], None]] = {
+        "single": lambda r, s: env_throughput.single_env_vs_cartpole(r, s.repeats, s.seconds),
+        "vector": lambda r, s: env_throughput.vector_env(
+            r, s.native_sizes, s.sync_sizes, s.repeats, s.seconds
+        ),
+        "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
+        "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
+        "memory": lambda r, s: memory.memory(r, s.memory_sizes),
+        "evaluation": lambda r, s: evaluation_speed.evaluation(r, 100, s.eval_repeats, s.eval_fresh_repeats),
+        "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts),
+    }
+    titles = {
+        "single": "Single env (gym.make), fixed action, reset on done",
+        "vector": "Vector envs, pre-drawn random actions",
+        "numba": "Numba's part: the same loops without the JIT",
+        "startup": "Start-up",
+        "memory": "Memory (peak RSS, one process per N)",
+        "evaluation": "Batched evaluation",
+        "sb3": "SB3 PPO throughput (torch threads = 1)",
+    }
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--quick", action="store_true", help="fewer sizes and repetitions")
+    parser.add_argument(
+        "--only", nargs="+", choices=list(sections), default=list(sections), help="sections to run"
+    )
+    args = parser.parse_args(argv)
+    settings = QUICK if args.quick else FULL
+    header()
+    report = Report()
+    for name in args.only:
+        report.section(titles[name])
+        sections[name](report, settings)
+    measured = {target for target, _, _ in report.checks}
+    report.summary([target for target in TARGETS if target not in measured])
+    print(f"\n  load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
