@@ -37,6 +37,9 @@ from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, MAIN_METRICS, METRICS
 
 __all__ = [
     "NamedPolicy",
+    "Results",
+    "add_env_options",
+    "env_arguments",
     "evaluate_all",
     "format_stat",
     "json_safe",
