@@ -29,7 +29,8 @@ metric                   unit       definition
 =======================  =========  =============================================================
 
 The disturbance window is, by default, inferred per episode: from the first to the last record
-whose step had a non-zero disturbance (any wheel). Without any, the two window metrics are NaN.
+whose step had a non-zero disturbance (any wheel). Without any, the two window metrics are NaN;
+with a white-noise disturbance (the ``randomized`` preset) the window is the whole episode.
 A window given as ``(start, end)`` seconds takes the records with ``start <= t <= end`` instead
 (times within :data:`TIME_TOLERANCE` of a bound count as inside). ``settled_rmse`` leaves out the
 start transient: the paper's robot starts 1 m off the path and needs a few seconds to reach it,
