@@ -71,8 +71,8 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     ## Action Space
 
     ``Box(-1, 1, (4,), float32)``: the torque on wheels 1 to 4 divided by the scenario's
-    ``torque_limit`` (N m). Finite actions outside ``[-1, 1]`` are clipped (``info["saturated"]``
-    tells); a wrong shape, NaN or infinity raises ``ValueError``.
+    ``torque_limit`` (N m). Finite actions outside ``[-1, 1]`` are clipped; a wrong shape, NaN or
+    infinity raises ``ValueError``.
 
     ## Observation Space
 
@@ -127,7 +127,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     At reset and every step, physical units, float64: ``time`` (s), ``pose`` (x, y, phi),
     ``reference`` (x_d, y_d, phi_d), ``wheel_speeds`` (rad/s), ``torque`` (applied over the last
     step, after saturation, N m), ``disturbance`` (its mean over the last step, N m), ``saturated``
-    (an action entry was clipped).
+    (some wheel's torque was at the limit, ``|a| >= 1``).
 
     ## Arguments
 

@@ -444,7 +444,7 @@ def step_rows(
     The action (normalised torques, finite: see :func:`first_bad_action`) is clipped to
     ``[-1, 1]`` and scaled by the torque limit, then held over the period. Writes the new state,
     observation, reward, status (``STATUS_*``), reference pose, applied torque, mean disturbance
-    and whether the action saturated. A row whose state would stop being finite keeps its last
+    and whether some torque was at the limit. A row whose state would stop being finite keeps its last
     finite state and gets ``STATUS_NON_FINITE``.
     """
     dt = config[CFG_DT]
@@ -463,9 +463,9 @@ def step_rows(
         rate = 0.0
         for j in range(4):
             a = action[i, j]
-            if a > 1.0 or a < -1.0:
+            if a >= 1.0 or a <= -1.0:
                 sat = True
-                a = 1.0 if a > 1.0 else -1.0
+                a = 1.0 if a > 0.0 else -1.0
             effort += a * a
             rate += (a - torque[i, j] / limit) ** 2
             u[j] = a * limit

@@ -1,0 +1,68 @@
+"""The project's own rules: ruff is clean, public objects are documented, CI runs the README."""
+
+import importlib
+import inspect
+import pkgutil
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ["mecanum_gym", "baselines", "agents", "train"]
+
+
+def public_modules() -> list[str]:
+    names = []
+    for package in PACKAGES:
+        module = importlib.import_module(package)
+        names.append(package)
+        for info in pkgutil.walk_packages(module.__path__, prefix=f"{package}."):
+            if not info.name.rsplit(".", 1)[-1].startswith("_"):
+                names.append(info.name)
+    return names
+
+
+@pytest.mark.parametrize("module_name", public_modules())
+def test_every_public_function_and_class_is_documented(module_name: str) -> None:
+    module = importlib.import_module(module_name)
+    assert module.__doc__ and module.__doc__.strip(), f"{module_name} has no docstring"
+    undocumented = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module_name:
+            continue
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            if not (obj.__doc__ and obj.__doc__.strip()):
+                undocumented.append(name)
+            if inspect.isclass(obj):
+                for attr, member in vars(obj).items():
+                    if attr.startswith("_") or not inspect.isfunction(member):
+                        continue
+                    if not member.__doc__ and not any(
+                        getattr(base, attr, None) is not None and getattr(base, attr).__doc__
+                        for base in obj.__mro__[1:]
+                    ):
+                        undocumented.append(f"{name}.{attr}")
+    assert not undocumented, f"undocumented in {module_name}: {undocumented}"
+
+
+def test_ruff_is_clean() -> None:
+    for args in (["check", "."], ["format", "--check", "."]):
+        result = subprocess.run(
+            [sys.executable, "-m", "ruff", *args], cwd=ROOT, capture_output=True, text=True
+        )
+        assert result.returncode == 0, result.stdout + result.stderr
+
+
+def readme_commands() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    return re.findall(r"```bash\n(.*?)\n```", text, flags=re.S)[:2]
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    main, tests = readme_commands()
+    assert "mecanum-paper" in main
+    assert "pytest" in tests
+    assert tests.strip() in (ROOT / ".ci" / "run").read_text()
