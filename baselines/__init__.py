@@ -1,0 +1,60 @@
+"""The paper's three controllers (PID, SMC, NNASMC) as scripted policies for ``MecanumTrack-v0``.
+
+Each controller is a kinematic outer loop on the pose (:mod:`baselines.outer_loop`, shared) and an
+inner loop on the wheel speeds: :mod:`baselines.pid`, :mod:`baselines.smc` (eq. (17)) or
+:mod:`baselines.nnasmc` (eqs. (18)-(23)). They take from the env only the nominal robot, the
+control period and the torque limit, then see only observations, and speak Stable-Baselines3's
+``predict`` interface, batched (:mod:`baselines.policy`)::
+
+    import gymnasium as gym
+    import mecanum_gym
+    import baselines
+
+    env = gym.make("MecanumTrack-v0", scenario="paper")
+    policy = baselines.make("nnasmc", env)
+    obs, info = env.reset(seed=0)
+    action, _ = policy.predict(obs, episode_start=True)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from baselines.nnasmc import NNASMCPolicy
+from baselines.pid import PIDPolicy
+from baselines.policy import ControlContext, ScriptedPolicy, control_context
+from baselines.smc import SMCPolicy
+
+__all__ = [
+    "CONTROLLERS",
+    "ControlContext",
+    "NNASMCPolicy",
+    "PIDPolicy",
+    "SMCPolicy",
+    "ScriptedPolicy",
+    "control_context",
+    "make",
+]
+
+_POLICIES: dict[str, type[ScriptedPolicy]] = {
+    "pid": PIDPolicy,
+    "smc": SMCPolicy,
+    "nnasmc": NNASMCPolicy,
+}
+
+#: The controllers' names, weakest first as the paper ranks them.
+CONTROLLERS: tuple[str, ...] = tuple(_POLICIES)
+
+
+def make(name: str, env: Any, **options: Any) -> ScriptedPolicy:
+    """Build a scripted controller for an env.
+
+    :param name: one of :data:`CONTROLLERS`.
+    :param env: a MecanumTrack env, vector env, or a wrapper of one.
+    :param options: the controller's options (see its class).
+    :raises ValueError: an unknown name or option, a bad option value, or an env the controllers
+        do not know.
+    """
+    if name not in _POLICIES:
+        raise ValueError(f"unknown controller {name!r}; known: {list(CONTROLLERS)}")
+    return _POLICIES[name](env, **options)

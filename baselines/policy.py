@@ -1,0 +1,195 @@
+"""The scripted-policy interface shared by the three controllers.
+
+A :class:`ScriptedPolicy` is built from an env, from which it takes only what a controller may know
+(:class:`ControlContext`: the nominal robot, the control period and the torque limit), and then
+sees nothing but observations. It speaks Stable-Baselines3's ``predict`` interface, batched: it
+keeps its memory per row (:class:`~baselines.batch.BatchMemory`), reallocates it when the batch
+size changes and clears the rows where ``episode_start`` is true, so that SB3's
+``evaluate_policy``, the vector env and a residual-RL wrapper all use it the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baselines.batch import BatchMemory
+from baselines.options import Option, flag, resolve_options
+from mecanum_gym.observation import OBS_SIZE, DecodedObservation, decode
+from mecanum_gym.robot import RobotParams
+
+__all__ = ["ANTI_WINDUP_OPTION", "ControlContext", "ScriptedPolicy", "control_context"]
+
+#: Conditional integration: hold every integrator (and the NNASMC's adaptation) of a row at a step
+#: where its torque saturates. Common to every controller.
+ANTI_WINDUP_OPTION: dict[str, Option] = {"anti_windup": Option(True, flag())}
+
+
+@dataclass(frozen=True)
+class ControlContext:
+    """All that a controller knows of the env besides the observations.
+
+    :param robot: the nominal robot parameters.
+    :param control_period: time between two actions, s.
+    :param torque_limit: the torque that the action 1.0 maps to, N m.
+    """
+
+    robot: RobotParams
+    control_period: float
+    torque_limit: float
+
+
+def _observation_shape(env: Any) -> tuple[int, ...] | None:
+    space = getattr(env, "single_observation_space", None)
+    if space is None:
+        space = getattr(env, "observation_space", None)
+    return getattr(space, "shape", None)
+
+
+def control_context(env: Any) -> ControlContext:
+    """Read the :class:`ControlContext` of a MecanumTrack env, vector env or a wrapper of one.
+
+    The nominal robot, control period and torque limit are read from ``env.unwrapped``; the
+    observation layout is checked on both the outer env (what the policy will be given) and the
+    unwrapped one.
+
+    :raises ValueError: the env is not a MecanumTrack env, or its observations are not the
+        15-entry layout of ``mecanum_gym.observation``.
+    """
+    base = getattr(env, "unwrapped", env)
+    missing = [
+        name for name in ("nominal_robot", "control_period", "torque_limit") if not hasattr(base, name)
+    ]
+    if missing:
+        hint = (
+            " (for an SB3 VecEnv, pass one of its envs, e.g. vec_env.envs[0])" if hasattr(env, "envs") else ""
+        )
+        raise ValueError(f"env {type(env).__name__} is not a MecanumTrack env: it has no {missing}{hint}")
+    robot = base.nominal_robot
+    if not isinstance(robot, RobotParams):
+        raise ValueError(f"env.nominal_robot must be a RobotParams, got {type(robot).__name__}")
+    values = {}
+    for name in ("control_period", "torque_limit"):
+        value = getattr(base, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"env.{name} must be a number, got {value!r}")
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"env.{name} must be a finite number > 0, got {value!r}")
+        values[name] = float(value)
+    for which in {id(env): env, id(base): base}.values():
+        shape = _observation_shape(which)
+        if shape != (OBS_SIZE,) and not (
+            shape is not None and len(shape) == 2 and shape[1] == OBS_SIZE and hasattr(which, "num_envs")
+        ):
+            raise ValueError(
+                f"env {type(which).__name__} has observations of shape {shape}; the controllers need the "
+                f"{OBS_SIZE}-entry MecanumTrack-v0 layout (shape ({OBS_SIZE},) per robot)"
+            )
+    return ControlContext(robot, values["control_period"], values["torque_limit"])
+
+
+class ScriptedPolicy(ABC):
+    """A controller with SB3's ``predict`` interface, batched over robots.
+
+    Subclasses declare ``name`` and ``declared_options``, build their parts in :meth:`_build`
+    (declaring their memory there) and compute the wheel torques in :meth:`_torque`.
+
+    :param env: a MecanumTrack env, vector env, or a wrapper of one (see :func:`control_context`).
+    :param options: the controller's options (see the subclass); unknown names are an error.
+    :raises ValueError: an env the controller does not know, or a bad option.
+    """
+
+    name: ClassVar[str]
+    declared_options: ClassVar[Mapping[str, Option]]
+
+    def __init__(self, env: Any, **options: Any) -> None:
+        self.context = control_context(env)
+        self.options: dict[str, Any] = resolve_options(self.name, self.declared_options, options)
+        self.memory = BatchMemory()
+        self._build()
+
+    @abstractmethod
+    def _build(self) -> None:
+        """Build the controller's parts from ``self.context`` and ``self.options``."""
+
+    @abstractmethod
+    def _torque(self, obs: DecodedObservation) -> NDArray[np.float64]:
+        """Wheel torques ``(B, 4)``, N m, before saturation; update the memory."""
+
+    def _integration_gate(self, torque: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per row, 1.0 where the integrators may integrate this step, 0.0 where they hold.
+
+        With ``anti_windup`` on, a row holds when any of its torques exceeds the torque limit.
+        """
+        if not self.options["anti_windup"]:
+            return np.ones(torque.shape[0])
+        return (np.abs(torque).max(axis=-1) <= self.context.torque_limit).astype(np.float64)
+
+    @property
+    def batch_size(self) -> int | None:
+        """The number of rows the memory holds (None before the first call or after :meth:`reset`)."""
+        return self.memory.batch_size
+
+    def reset(self, batch_size: int | None = None) -> None:
+        """Clear the memory of every row.
+
+        :param batch_size: allocate for this many rows now; None lets the next :meth:`predict`
+            allocate for the batch it is given.
+        :raises ValueError: a batch size that is not a whole number >= 1.
+        """
+        if batch_size is None:
+            self.memory.release()
+            return
+        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+            raise ValueError(f"batch_size must be a whole number >= 1 or None, got {batch_size!r}")
+        self.memory.allocate(int(batch_size))
+
+    def predict(
+        self,
+        observation: NDArray[np.floating],
+        state: Any = None,
+        episode_start: NDArray[np.bool_] | bool | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], Any]:
+        """Normalised wheel torques for one observation ``(15,)`` or a batch ``(B, 15)``.
+
+        :param observation: MecanumTrack-v0 observations.
+        :param state: passed through unchanged (the policy keeps its own memory).
+        :param episode_start: None (no reset) or ``(B,)`` booleans: rows whose memory is cleared
+            before this step. A new batch size clears every row.
+        :param deterministic: ignored; the controllers are deterministic.
+        :return: ``(action, state)``, the action ``u / torque_limit`` clipped to ``[-1, 1]``,
+            float32 of shape ``(4,)`` or ``(B, 4)``.
+        :raises ValueError: a wrong shape, a non-finite observation, or an ``episode_start`` that
+            does not match the batch.
+        """
+        obs = np.asarray(observation)
+        single = obs.ndim == 1
+        if obs.shape[-1:] != (OBS_SIZE,) or obs.ndim not in (1, 2) or obs.size == 0:
+            raise ValueError(
+                f"observation must have shape ({OBS_SIZE},) or (B, {OBS_SIZE}) (MecanumTrack-v0 layout), "
+                f"got {obs.shape}"
+            )
+        if not np.isfinite(obs).all():
+            raise ValueError("observation contains NaN or infinite entries")
+        decoded = decode(obs)
+        batch = decoded.wheel_speeds.shape[0]
+        starts = None
+        if episode_start is not None:
+            starts = np.asarray(episode_start)
+            if starts.shape != (batch,) and not (single and starts.shape == ()):
+                raise ValueError(f"episode_start must have shape ({batch},), got {starts.shape}")
+            starts = starts.reshape(batch).astype(bool)
+        if batch != self.memory.batch_size:
+            self.memory.allocate(batch)
+        elif starts is not None and starts.any():
+            self.memory.clear(starts)
+        torque = self._torque(decoded)
+        action = np.clip(torque / self.context.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (action[0] if single else action), state
