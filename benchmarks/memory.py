@@ -18,6 +18,7 @@ import numpy as np
 import mecanum_gym
 import mecanum_gym.vector_env
 from benchmarks.timing import Report, run_child, si
+from mecanum_gym.kernel import PARALLEL_MIN_ROWS
 
 STEPS = 20
 
@@ -46,21 +47,22 @@ def peak_rss(num_envs: int) -> dict[str, float]:
 
 def memory(report: Report, sizes: tuple[int, ...]) -> None:
     """Peak RSS at each of ``sizes`` robots, minus the baseline, and the linear fit."""
+    # A first run fills the kernel cache if the kernel changed, so no measured run compiles.
+    run_child("memory", "peak_rss", {"num_envs": PARALLEL_MIN_ROWS})
     baseline = run_child("memory", "peak_rss", {"num_envs": 0})["rss"]
     report.line("baseline: imports only", f"{si(baseline)}B")
-    extra = []
-    for n in sizes:
-        result = run_child("memory", "peak_rss", {"num_envs": n})
-        extra.append(result["rss"] - baseline)
+    results = [run_child("memory", "peak_rss", {"num_envs": n}) for n in sizes]
+    extra = np.array([r["rss"] - baseline for r in results])
+    slope, intercept = np.polyfit(np.asarray(sizes, dtype=float), extra, 1)
+    for n, result, above in zip(sizes, results, extra, strict=True):
         report.line(
-            f"N = {n}: peak RSS, above baseline",
-            f"{si(result['rss'])}B, {si(extra[-1])}B = {extra[-1] / n:.0f} B/robot "
-            f"(simulator arrays {result['array_bytes']:.0f} B/robot)",
+            f"N = {n}: peak RSS; above baseline",
+            f"{si(result['rss'])}B; {si(above)}B = fixed + {(above - intercept) / n:.0f} B/robot "
+            f"(simulator arrays: {result['array_bytes']:.0f} B/robot)",
         )
-    slope, intercept = np.polyfit(np.asarray(sizes, dtype=float), np.asarray(extra), 1)
-    worst = max(abs(e - (slope * n + intercept)) for n, e in zip(sizes, extra, strict=True))
+    worst = float(np.max(np.abs(extra - (slope * np.asarray(sizes) + intercept))))
     report.line(
         "linear fit of RSS above baseline",
         f"{slope:.0f} B/robot + {si(intercept)}B fixed; largest residual {si(worst)}B "
-        f"({100 * worst / max(extra):.1f}% of the largest)",
+        f"({100 * worst / extra.max():.1f}% of the largest)",
     )

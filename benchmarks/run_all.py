@@ -70,7 +70,7 @@ FULL = Settings(
     eval_repeats=5,
     eval_fresh_repeats=3,
     ppo_n_steps=64,
-    ppo_rollouts=50,
+    ppo_rollouts=60,
 )
 QUICK = Settings(
     repeats=5,
@@ -142,8 +142,8 @@ def main(argv: list[str] | None = None) -> None:
     header()
     report = Report()
     for name in args.only:
-        report.section(titles[name])
-        sections[name](report, settings)
+        with report.section(titles[name]):
+            sections[name](report, settings)
     measured = {target for target, _, _ in report.checks}
     report.summary([target for target in TARGETS if target not in measured])
     print(f"\n  load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

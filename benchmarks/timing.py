@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -134,6 +136,11 @@ def run_child(
     )
 
 
+def _children_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def timed(run: Callable[[], Any]) -> float:
     """Seconds that ``run()`` takes."""
     start = time.perf_counter()
@@ -150,9 +157,21 @@ class Report:
 
     checks: list[tuple[str, str, bool]] = field(default_factory=list)
 
-    @staticmethod
-    def section(title: str) -> None:
+    @contextmanager
+    def section(self, title: str) -> Iterator[None]:
+        """Print the title; at the end, the wall and CPU time the section took and the load.
+
+        A single-threaded loop that got less CPU time than wall time shared the cores with other
+        work, and its rates are low by about that share.
+        """
         print(f"\n## {title}", flush=True)
+        wall, own, children = time.perf_counter(), time.process_time(), _children_cpu_seconds()
+        yield
+        self.line(
+            "section took",
+            f"{time.perf_counter() - wall:.1f} s wall; CPU {time.process_time() - own:.1f} s here, "
+            f"{_children_cpu_seconds() - children:.1f} s in subprocesses; load {os.getloadavg()[0]:.2f}",
+        )
 
     @staticmethod
     def line(label: str, text: str) -> None:
@@ -165,7 +184,7 @@ class Report:
 
     def summary(self, pending: Sequence[str]) -> None:
         """Print every target checked, and those not measured in this run."""
-        self.section("Targets")
+        print("\n## Targets", flush=True)
         for target, measured, met in self.checks:
             self.line(target, f"{'MET   ' if met else 'MISSED'} {measured}")
         for target in pending:
