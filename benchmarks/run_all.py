@@ -44,6 +44,7 @@ class Settings:
     :param eval_fresh_repeats: fresh-process repetitions of the evaluation.
     :param ppo_n_steps: PPO rollout length per env.
     :param ppo_rollouts: PPO rollouts per run.
+    :param ppo_rounds: parts in which the two PPO runs alternate.
     """
 
     repeats: int
@@ -57,6 +58,7 @@ class Settings:
     eval_fresh_repeats: int
     ppo_n_steps: int
     ppo_rollouts: int
+    ppo_rounds: int
 
 
 FULL = Settings(
@@ -70,7 +72,8 @@ FULL = Settings(
     eval_repeats=5,
     eval_fresh_repeats=3,
     ppo_n_steps=64,
-    ppo_rollouts=60,
+    ppo_rollouts=120,
+    ppo_rounds=6,
 )
 QUICK = Settings(
     repeats=5,
@@ -84,6 +87,7 @@ QUICK = Settings(
     eval_fresh_repeats=1,
     ppo_n_steps=64,
     ppo_rollouts=8,
+    ppo_rounds=2,
 )
 
 #: Every target, for the summary of those a run leaves out (a section or a size not run).
@@ -119,7 +123,7 @@ def main(argv: list[str] | None = None) -> None:
         "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
         "evaluation": lambda r, s: evaluation_speed.evaluation(r, 100, s.eval_repeats, s.eval_fresh_repeats),
-        "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts),
+        "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts, s.ppo_rounds),
     }
     titles = {
         "single": "Single env (gym.make), fixed action, reset on done",

@@ -2,7 +2,8 @@
 
 Both runs use the same PPO (MlpPolicy, 8 envs, one torch thread) and the same number of steps, with
 the usual episode monitor (``Monitor`` per env from ``make_vec_env``, ``VecMonitor`` over the
-adapter). Reported: env steps per second of the whole run (rollouts and gradient updates) and of
+adapter). They train alternately, a part at a time, so that a change of the machine's load falls
+on both. Reported: env steps per second of the whole run (rollouts and gradient updates) and of
 the rollout phase alone, where the two vec envs differ; a callback times every rollout.
 """
 
@@ -14,7 +15,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+from stable_baselines3.common.vec_env import VecMonitor
 
 import mecanum_gym
 from agents.native_vec_env import make_native_vec_env
@@ -41,36 +42,43 @@ class RolloutTimer(BaseCallback):
         return True
 
 
-def train(venv: VecEnv, n_steps: int, rollouts: int) -> tuple[float, Sample]:
-    """Env steps per second of a PPO run of ``rollouts`` rollouts, and of each rollout phase."""
-    model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=64, seed=0, device="cpu")
-    timer = RolloutTimer()
-    total = n_steps * NUM_ENVS * rollouts
-    start = time.perf_counter()
-    model.learn(total, callback=timer)
-    elapsed = time.perf_counter() - start
-    venv.close()
-    return total / elapsed, Sample(tuple(n_steps * NUM_ENVS / s for s in timer.seconds))
-
-
-def sb3_throughput(report: Report, n_steps: int, rollouts: int) -> None:
-    """Both runs, the adapter's first (so that any warm-up cost falls on it)."""
+def sb3_throughput(report: Report, n_steps: int, rollouts: int, rounds: int) -> None:
+    """PPO over both vec envs, ``rollouts`` rollouts each, run alternately in ``rounds`` parts."""
     torch.set_num_threads(1)
     venvs = {
-        "NativeVecEnv + VecMonitor": lambda: VecMonitor(make_native_vec_env(NUM_ENVS, seed=0)),
-        "DummyVecEnv of Monitor(single env)": lambda: make_vec_env(
-            mecanum_gym.ENV_ID, n_envs=NUM_ENVS, seed=0
-        ),
+        "NativeVecEnv + VecMonitor": VecMonitor(make_native_vec_env(NUM_ENVS, seed=0)),
+        "DummyVecEnv of Monitor(single env)": make_vec_env(mecanum_gym.ENV_ID, n_envs=NUM_ENVS, seed=0),
     }
-    results = {}
-    for label, build in venvs.items():
-        results[label] = train(build(), n_steps, rollouts)
-        overall, rollout = results[label]
-        report.line(f"PPO, {NUM_ENVS} envs, {label}", f"{overall:.0f} env-steps/s overall")
-        report.line("  rollout phase only", rollout.format(" env-steps/s", 3).replace("reps", "rollouts"))
-    (native, native_rollout), (dummy, dummy_rollout) = results.values()
+    models = {
+        label: PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=64, seed=0, device="cpu")
+        for label, venv in venvs.items()
+    }
+    for model in models.values():  # warm-up: one untimed rollout and update each
+        model.learn(n_steps * NUM_ENVS)
+    timers = {label: RolloutTimer() for label in models}
+    seconds = dict.fromkeys(models, 0.0)
+    part = n_steps * NUM_ENVS * (rollouts // rounds)
+    for _ in range(rounds):
+        for label, model in models.items():
+            start = time.perf_counter()
+            model.learn(part, callback=timers[label], reset_num_timesteps=False)
+            seconds[label] += time.perf_counter() - start
+    overall = {label: part * rounds / seconds[label] for label in models}
+    in_rollouts = {
+        label: Sample(tuple(n_steps * NUM_ENVS / s for s in timer.seconds)) for label, timer in timers.items()
+    }
+    for label, venv in venvs.items():
+        venv.close()
+        report.line(f"PPO, {NUM_ENVS} envs, {label}", f"{overall[label]:.0f} env-steps/s overall")
+        report.line(
+            "  rollout phase only", in_rollouts[label].format(" env-steps/s").replace("reps", "rollouts")
+        )
+    native, dummy = venvs
     report.line(
         "ratio NativeVecEnv / DummyVecEnv",
-        f"{native / dummy:.2f}x overall, {native_rollout.median / dummy_rollout.median:.2f}x in rollouts",
+        f"{overall[native] / overall[dummy]:.2f}x overall, "
+        f"{in_rollouts[native].median / in_rollouts[dummy].median:.2f}x in rollouts (medians)",
     )
-    report.line("run", f"n_steps {n_steps}, {rollouts} rollouts, {n_steps * NUM_ENVS * rollouts} steps each")
+    report.line(
+        "run", f"n_steps {n_steps}, {rounds} x {rollouts // rounds} rollouts of {n_steps * NUM_ENVS} steps"
+    )
