@@ -18,18 +18,23 @@ world-frame pose error ``e = p_d - p`` of the observation (``x_d - x``, ``y_d - 
 Default gains: ``Kp = 4 1/s`` and ``Ki = 4 1/s^2`` on ``x``, ``y`` and ``phi``: if the inner loop
 tracked exactly, the error would obey ``eddot + Kp edot + Ki e = 0``, a double pole at -2 1/s
 (critical damping, ``Ki = Kp^2 / 4``). They are shared by all three controllers, so that the
-comparison is of the inner loops alone. How they were chosen (``paper`` scenario, the sweep is in
+comparison is of the inner loops alone. They were chosen on the ``paper`` scenario (the sweep is in
 ``baselines/README.md``): a larger ``Kp`` shortens the start transient, with diminishing returns
-once the 30 N m torque limit governs the first 0.2 s, and must stay well below the inner loops'
-bandwidth (the SMC's wheel-speed error decays at 10 and 15 1/s, the default PID's at about
-6 1/s); an integral gain below critical damping leaves a slow mode (``Kp = 2``, ``Ki = 0.5``: a
-pole at -0.29 1/s) that the 1 m start error excites and that dominates the error long after the
-transient. The integral term is kept for what the inner loops cannot remove, e.g. a wheel radius
-that differs from the nominal one (the ``randomized`` scenario).
+once the 30 N m torque limit governs its first 0.2 s, and the outer loop must stay a few times
+slower than the inner loops (the default PID's wheel-speed error decays at 6.4 1/s, the SMC's at
+10 and 15 1/s): -2 1/s is a factor 3 below the slower of them. The integral term is there for
+offsets that the inner loops cannot see, e.g. a wheel radius 3 % off the nominal one (as the
+``randomized`` scenario draws), which leaves a 3.6 mm lag on the ``nominal`` circle without it and
+0.9 mm with it (RMS after 10 s, SMC inner loop).
 
-The integral is a forward-Euler sum, updated after the torque is computed; it is held on rows
-whose torque saturated at that step when the policy's anti-windup is on (conditional
-integration).
+The integral is a forward-Euler sum, updated after the torque is computed, and conditional in two
+ways. It holds on rows whose torque saturated at that step when the policy's anti-windup is on.
+And it only takes the components of the error within ``outer_integral_band`` (2 cm, 2 cm,
+0.02 rad; "integral separation"): the proportional term alone brings a large error down, and the
+integral, which is there for small persistent offsets, is not charged by the approach. Without the
+band the ``paper`` scenario's 1 m start error charges it while the robot closes in, and the robot
+overshoots the circle by 8 cm a second after reaching it (RMS error over 2-10 s: 10 mm, against
+1 mm with the band). A band larger than any error turns the separation off.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ __all__ = ["OUTER_LOOP_OPTIONS", "KinematicOuterLoop"]
 OUTER_LOOP_OPTIONS: dict[str, Option] = {
     "outer_kp": Option(4.0, gain(3)),
     "outer_ki": Option(4.0, gain(3, positive=False)),
+    "outer_integral_band": Option((0.02, 0.02, 0.02), gain(3)),
 }
 
 
@@ -75,8 +81,8 @@ class KinematicOuterLoop:
 
     :param robot: the nominal robot (for ``J`` and ``F``).
     :param control_period: the integration step of ``int(e) dt``, s.
-    :param options: the effective options, with ``outer_kp`` and ``outer_ki`` (3 values each,
-        for ``x``, ``y``, ``phi``).
+    :param options: the effective options, with ``outer_kp``, ``outer_ki`` and
+        ``outer_integral_band`` (3 values each, for ``x``, ``y``, ``phi``).
     :param memory: the policy's memory, where the loop declares its integral.
     """
 
@@ -94,6 +100,7 @@ class KinematicOuterLoop:
         self.dt = control_period
         self.kp = np.asarray(options["outer_kp"], dtype=np.float64)
         self.ki = np.asarray(options["outer_ki"], dtype=np.float64)
+        self.band = np.asarray(options["outer_integral_band"], dtype=np.float64)
         self.memory = memory
         memory.declare("pose_error_integral", (3,))
 
@@ -116,6 +123,7 @@ class KinematicOuterLoop:
         return wheels[:, 0], wheels[:, 1]
 
     def integrate(self, obs: DecodedObservation, gate: NDArray[np.float64]) -> None:
-        """Add ``dt e`` to the integral of the rows where ``gate`` is 1 (0 holds it)."""
+        """Add ``dt e`` to the integral of the rows where ``gate`` is 1 (0 holds it), within the band."""
         integral = self.memory["pose_error_integral"]
-        integral += (self.dt * gate)[:, None] * obs.pose_error
+        e = obs.pose_error
+        integral += (self.dt * gate)[:, None] * np.where(np.abs(e) <= self.band, e, 0.0)

@@ -191,5 +191,6 @@ class ScriptedPolicy(ABC):
         elif starts is not None and starts.any():
             self.memory.clear(starts)
         torque = self._torque(decoded)
-        action = np.clip(torque / self.context.torque_limit, -1.0, 1.0).astype(np.float32)
+        # np.minimum(np.maximum(.)) is np.clip without its Python-level overhead.
+        action = np.minimum(np.maximum(torque / self.context.torque_limit, -1.0), 1.0).astype(np.float32)
         return (action[0] if single else action), state

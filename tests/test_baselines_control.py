@@ -87,6 +87,19 @@ def test_outer_loop_references_follow_eq5_and_their_time_derivative() -> None:
         assert np.allclose(qddot_d[i], (later - qdot_d[i]) / h, rtol=0, atol=1e-4)
 
 
+def test_outer_integral_takes_only_the_errors_within_its_band() -> None:
+    env = gym.make("MecanumTrack-v0", scenario="nominal")
+    policy = baselines.make("smc", env, outer_integral_band=[0.05, 0.05, 0.1])
+    obs = np.zeros(OBS_SIZE, dtype=np.float32)
+    obs[3] = 1.0
+    obs[0:3] = [0.2, -0.04, 0.05]
+    for _ in range(3):
+        policy.predict(obs)
+    dt = env.unwrapped.control_period
+    expected = 3 * dt * np.array([0.0, np.float32(-0.04), np.float32(0.05)], dtype=np.float64)
+    assert np.allclose(policy.memory["pose_error_integral"][0], expected, rtol=1e-12, atol=0.0)
+
+
 # --- sliding mode ---------------------------------------------------------------------------------
 
 
@@ -202,11 +215,13 @@ def test_model_based_laws_track_the_nominal_circle_exactly(name: str, options: d
 @pytest.mark.parametrize("name", baselines.CONTROLLERS)
 def test_anti_windup_holds_the_integrators_of_saturated_rows(name: str) -> None:
     env = gym.make("MecanumTrack-v0", scenario="paper")  # 30 N m
-    obs, _ = env.reset(seed=0)  # 1 m from the reference: saturates
+    obs, _ = env.reset(seed=0)
     quiet = obs.copy()
-    quiet[0:3] = 0.001
+    quiet[0:3] = 0.001  # within the outer integral's band
     quiet[5:15] = 0.0
-    batch = np.stack([obs, quiet])
+    fast = quiet.copy()
+    fast[5] = 5.0  # a reference at 5 m/s: the torque saturates
+    batch = np.stack([fast, quiet])
     held = baselines.make(name, env)
     free = baselines.make(name, env, anti_windup=False)
     for _ in range(3):
