@@ -1,4 +1,5 @@
-# Residual PPO on top of NNASMC, trained on the randomized scenario (see residual_sac.yaml).
+# Residual PPO on top of NNASMC, trained on the randomized scenario with the reward of
+# residual_sac.yaml (see there why the effort and rate penalties are heavier).
 # Four envs, normalised observations; log_std_init -1 starts the residual's exploration noise at
 # std 0.37, about 2 N m after the 0.2 scale.
 name: residual_ppo
@@ -9,6 +10,8 @@ n_envs: 4
 env:
   scenario: randomized
   duration: 15.0
+  reward_effort_weight: 0.5
+  reward_rate_weight: 2.0
 residual:
   base: nnasmc
   base_options: {}
@@ -32,6 +35,8 @@ evaluation:
   every: 20000
   episodes: 8
   seed: 20000
+  env:
+    scenario: randomized
 checkpoint:
   every: 50000
   save_replay_buffer: false

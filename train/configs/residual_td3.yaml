@@ -1,4 +1,5 @@
-# Residual TD3 on top of NNASMC, trained on the randomized scenario (see residual_sac.yaml).
+# Residual TD3 on top of NNASMC, trained on the randomized scenario with the reward of
+# residual_sac.yaml (see there why the effort and rate penalties are heavier).
 name: residual_td3
 algorithm: td3
 timesteps: 120000
@@ -6,6 +7,8 @@ seed: 0
 env:
   scenario: randomized
   duration: 15.0
+  reward_effort_weight: 0.5
+  reward_rate_weight: 2.0
 residual:
   base: nnasmc
   base_options: {}
@@ -28,6 +31,8 @@ evaluation:
   every: 10000
   episodes: 8
   seed: 20000
+  env:
+    scenario: randomized
 checkpoint:
   every: 25000
   save_replay_buffer: false

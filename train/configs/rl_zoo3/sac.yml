@@ -2,13 +2,16 @@
 # train/configs/residual_sac.yaml (rl-zoo3 does its own evaluation and model selection):
 #   python -m rl_zoo3.train --algo sac --env MecanumTrack-v0 --gym-packages mecanum_gym \
 #       --conf-file train/configs/rl_zoo3/sac.yml
-# Pure SAC (no base controller): add  --hyperparams env_wrapper:None
+# Pure SAC (no base controller, as train/configs/sac.yaml): add
+#   --hyperparams env_wrapper:None --env-kwargs scenario:"'randomized'" duration:15.0
 MecanumTrack-v0:
   n_timesteps: 120000
   policy: 'MlpPolicy'
   env_kwargs:
     scenario: randomized
     duration: 15.0
+    reward_effort_weight: 0.5
+    reward_rate_weight: 2.0
   env_wrapper:
     - agents.residual.ResidualWrapper:
         base: nnasmc
