@@ -28,18 +28,28 @@ which are not measured: they are estimated by a filtered difference of the measu
 entry of ``input_scale`` before the basis.
 
 Not given by the paper, and chosen here (tuned on ``paper``, checked on ``heavy_payload``,
-``high_friction`` and ``randomized``; the numbers are in ``baselines/README.md``):
+``high_friction`` and ``randomized``; the sweep is in ``baselines/README.md``):
 
 - ``nodes = 9`` Gaussians with centres on the diagonal of the scaled input space,
   ``c_j = c_j (1, ..., 1)`` with ``c_j`` evenly spaced on ``[-center_range, center_range]``
-  (``center_range = 1``), the usual arrangement for a many-input RBF adaptive controller, and a
-  common width ``b = width`` (3, in scaled units, wide enough that several nodes are active
-  everywhere on the typical range of the inputs);
-- ``input_scale = (1 rad, 5 rad/s, 20 rad/s, 50 rad/s^2)`` for ``(e, edot, qdot, qddot)``;
-- ``gamma = 50``, which makes the network's effective integral action on ``s`` fast enough to
-  follow the paper's 1 rad/s disturbance;
-- ``sigma = 0.01``, sigma-modification on by default (the drift guard), and no norm bound
-  (``weight_bound=None``); see :mod:`baselines.rbf` for the bound that sigma guarantees.
+  (``center_range = 1``), the usual arrangement of a many-input RBF adaptive controller, and a
+  common width ``b = width = 3`` in scaled units, wide enough that most nodes are active over the
+  typical range of the inputs;
+- ``input_scale = (1 rad, 5 rad/s, 20 rad/s, 50 rad/s^2)`` for ``(e, edot, qdot, qddot)``, the
+  orders of magnitude of the inputs on the paper's circle and in its start transient;
+- ``gamma = 50``. Where the basis varies little, ``dW_hat/dt = Gamma h s^T`` makes
+  ``f_hat = W_hat^T h`` an integral of ``s`` with gain ``k = Gamma ||h||^2`` (``||h||^2 = 5.1`` at
+  ``z = 0`` with these centres and widths): the law adds an integral action to the reaching law,
+  ``sdot = -lambda1 s - k int(s) dt + ...``, which is what lets it follow the paper's 1 rad/s
+  disturbance far better than the SMC. ``gamma = 50`` gives ``k = 257 1/s^2``, a damping of 0.47
+  with ``lambda1 = 15``; ``k = 1000`` still works, ``k = 1700`` already oscillates on
+  ``heavy_payload`` at the 10 ms control period, so the default keeps a margin of six;
+- ``sigma = 0.01``: sigma-modification on by default (the drift guard), leaking the weights at
+  ``gamma sigma = 0.5 1/s``; no norm bound (``weight_bound=None``). See :mod:`baselines.rbf` for
+  the bound that sigma guarantees; ``tests/test_baselines_control.py`` shows the weights drifting
+  lap after lap without it on the ``high_friction`` circle;
+- ``acceleration_input = True`` (the paper's input (23)) with ``acceleration_filter = 0.02 s``;
+  leaving the accelerations out changes the errors by a few percent either way.
 
 With ``anti_windup`` (default on) the adaptation is held, like the integrators, on a row whose
 torque saturates: a saturated torque is not what the law asked for, and learning from its

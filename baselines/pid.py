@@ -18,10 +18,12 @@ the sampled loop needs ``Kp dt / Iw < 2``, and ``Kp = 2.5`` keeps it at 0.86 (1.
 wheel of the ``randomized`` box), a margin of two. ``Ki`` then sets the damping of the body's
 translation (inertia ``m R^2 / 4 + Iw = 0.227 kg m^2``): ``M s^2 + (D + Kp) s + Ki`` has
 ``zeta = 0.51`` and decays at 6.4 1/s with ``Ki = 35``. A larger ``Ki`` rejects the paper's
-disturbance better but is less damped (``Ki = 100``: ``zeta = 0.30``) and degrades first on a
-heavier robot than the model (``heavy_payload``) or a lighter wheel, so the default asks for
-``zeta >= 0.5``; ``baselines/README.md`` has the sweep. A derivative term does not help (each mode
-is first order) and is left at 0.
+disturbance better but is less damped (``Ki = 100``: ``zeta = 0.30``), degrades first on a heavier
+robot than the model (``heavy_payload``) and makes the loop oscillate from ``Ki`` of about 200 on
+(with ``Kp = 2.5``); the default asks for ``zeta >= 0.5``, which keeps ``Ki`` about five times
+below that edge, the margin the NNASMC's adaptation gain keeps too. ``baselines/README.md`` has the
+sweep, and the finding that a PID tuned near its edge beats the SMC at the paper's gains. A
+derivative term does not help (each mode is first order) and is left at 0.
 
 The integral is a forward-Euler sum held on a saturated row with ``anti_windup`` (default on).
 """

@@ -17,6 +17,7 @@ of order ``phi`` for a smooth torque.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,5 +60,4 @@ def switching_function(name: str, width: float) -> Callable[[NDArray[np.float64]
     """
     if name not in SWITCHING_FUNCTIONS:
         raise ValueError(f"unknown switching function {name!r}; known: {sorted(SWITCHING_FUNCTIONS)}")
-    function = SWITCHING_FUNCTIONS[name]
-    return lambda s: function(s, width)
+    return partial(SWITCHING_FUNCTIONS[name], width=width)

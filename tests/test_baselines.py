@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 
 import gymnasium as gym
 import numpy as np
@@ -304,3 +305,18 @@ def test_same_seed_same_actions(name: str) -> None:
         env = gym.make("MecanumTrack-v0", scenario="randomized")
         runs.append(rollout_actions(baselines.make(name, env), env, 5, 200))
     assert np.array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_a_pickled_policy_continues_with_its_memory(name: str) -> None:
+    env = gym.make("MecanumTrack-v0", scenario="nominal")
+    obs, _ = env.reset(seed=0)
+    policy = baselines.make(name, env)
+    for _ in range(5):
+        policy.predict(obs)
+    copy = pickle.loads(pickle.dumps(policy))
+    fresh, _ = baselines.make(name, env).predict(obs)
+    for _ in range(5):
+        action, _ = policy.predict(obs)
+        assert np.array_equal(action, copy.predict(obs)[0])
+        assert not np.array_equal(action, fresh)
