@@ -17,8 +17,10 @@ estimates the unknown part on line, ``f_hat = W_hat^T h(z)`` (19)-(21), with the
   g_hat)``. With ``W_hat = 0`` it is exactly the SMC, so the network can only add what the model
   misses.
 - ``"full"``: the network learns all of ``f``, as eq. (18) is written. It starts from
-  ``u = M0 (lambda1 s + lambda2 sgn(s))`` and has to learn the reference feed-forward too, so it
-  lags the SMC until it has; offered for completeness.
+  ``u = M0 (lambda1 s + lambda2 sgn(s))`` and has to learn the reference feed-forward and the
+  nominal friction too, which it does as an integral of ``s``: it stays close to the default
+  (``paper``, after 10 s: 0.040 mm against 0.025 mm) but is no longer exact on the exact model
+  (``nominal``: 8 micrometres against 0.1).
 
 The network input (23) is ``z = (e, edot, qdot, qddot)``: the wheel-angle error ``e = q_d - q``,
 the wheel-speed error ``edot = qdot_d - qdot``, the wheel speeds, and the wheel accelerations,
