@@ -10,8 +10,6 @@ order fixed by the row length alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -28,42 +26,30 @@ def apply_matrix(matrix: NDArray[np.float64], vectors: NDArray[np.float64]) -> N
     return (vectors[..., None, :] * matrix).sum(axis=-1)
 
 
-@dataclass(frozen=True)
-class _Slot:
-    shape: tuple[int, ...]
-    fill: float | bool
-    dtype: type
-
-
 class BatchMemory:
-    """Named arrays with a leading batch axis, each cleared to a fixed initial value.
+    """Named float64 arrays with a leading batch axis, all starting at zero.
 
     Components declare their arrays once (:meth:`declare`); the policy then allocates them for a
-    batch size (:meth:`allocate`) and clears chosen rows at episode starts (:meth:`clear`).
+    batch size (:meth:`allocate`) and zeroes chosen rows at episode starts (:meth:`clear`).
     """
 
     def __init__(self) -> None:
-        self._slots: dict[str, _Slot] = {}
-        self._arrays: dict[str, NDArray] = {}
+        self._shapes: dict[str, tuple[int, ...]] = {}
+        self._arrays: dict[str, NDArray[np.float64]] = {}
         self.batch_size: int | None = None
 
-    def declare(
-        self, name: str, shape: tuple[int, ...], fill: float | bool = 0.0, dtype: type = np.float64
-    ) -> None:
-        """Declare an array of per-row shape ``shape``, initialised to ``fill``.
+    def declare(self, name: str, shape: tuple[int, ...]) -> None:
+        """Declare an array of per-row shape ``shape``.
 
         :raises ValueError: the name is already declared.
         """
-        if name in self._slots:
+        if name in self._shapes:
             raise ValueError(f"memory slot {name!r} is declared twice")
-        self._slots[name] = _Slot(tuple(shape), fill, dtype)
+        self._shapes[name] = tuple(shape)
 
     def allocate(self, batch_size: int) -> None:
-        """Allocate every array for ``batch_size`` rows, all at their initial values."""
-        self._arrays = {
-            name: np.full((batch_size, *slot.shape), slot.fill, dtype=slot.dtype)
-            for name, slot in self._slots.items()
-        }
+        """Allocate every array for ``batch_size`` rows, all zero."""
+        self._arrays = {name: np.zeros((batch_size, *shape)) for name, shape in self._shapes.items()}
         self.batch_size = batch_size
 
     def release(self) -> None:
@@ -72,9 +58,9 @@ class BatchMemory:
         self.batch_size = None
 
     def clear(self, rows: NDArray[np.bool_]) -> None:
-        """Reset the rows where ``rows`` is true to their initial values."""
-        for name, slot in self._slots.items():
-            self._arrays[name][rows] = slot.fill
+        """Zero the rows where ``rows`` is true."""
+        for array in self._arrays.values():
+            array[rows] = 0.0
 
-    def __getitem__(self, name: str) -> NDArray:
+    def __getitem__(self, name: str) -> NDArray[np.float64]:
         return self._arrays[name]

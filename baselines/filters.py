@@ -36,12 +36,7 @@ class FilteredDifference:
         self._started = f"{name}_started"
         memory.declare(self._previous, (size,))
         memory.declare(self._estimate, (size,))
-        memory.declare(self._started, (1,), fill=0.0)
-
-    @property
-    def estimate(self) -> NDArray[np.float64]:
-        """The current derivative estimate ``(B, n)`` (read-only use)."""
-        return self.memory[self._estimate]
+        memory.declare(self._started, (1,))  # 0 until the row's first sample, then 1
 
     def update(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Take the sample ``x`` ``(B, n)`` and return the updated estimate ``(B, n)``."""
