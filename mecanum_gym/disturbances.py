@@ -67,9 +67,13 @@ class Disturbance(Named):
             raise ValueError(f"{self.name}.wheels must be distinct wheel numbers 1..4, got {wheels!r}")
         object.__setattr__(self, "wheels", wheels)
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+    #: The fields that give the kernel row's ``(amplitude, angular_frequency, phase, start,
+    #: end)``, in order; ``None`` stands for 0.
+    row_fields: ClassVar[tuple[str | None, ...]] = ("amplitude", "angular_frequency", "phase", "start", "end")
+
+    def _row(self, rng: np.random.Generator) -> list[float]:
         """``(amplitude, angular_frequency, phase, start, end)`` of the kernel row."""
-        raise NotImplementedError
+        return [0.0 if name is None else draw(getattr(self, name), rng) for name in self.row_fields]
 
     def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """The kernel row of this disturbance, drawing any ranges from ``rng``."""
@@ -95,15 +99,6 @@ class Sine(Disturbance):
     end: Number = math.inf
     wheels: Sequence[int] | str = "all"
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
-        return (
-            draw(self.amplitude, rng),
-            draw(self.angular_frequency, rng),
-            draw(self.phase, rng),
-            draw(self.start, rng),
-            draw(self.end, rng),
-        )
-
 
 @dataclass(frozen=True)
 class Step(Disturbance):
@@ -117,8 +112,7 @@ class Step(Disturbance):
     end: Number = math.inf
     wheels: Sequence[int] | str = "all"
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
-        return (draw(self.amplitude, rng), 0.0, 0.0, draw(self.start, rng), draw(self.end, rng))
+    row_fields: ClassVar[tuple[str | None, ...]] = ("amplitude", None, None, "start", "end")
 
 
 @dataclass(frozen=True)
@@ -133,9 +127,10 @@ class Impulse(Disturbance):
     duration: Number = 0.05
     wheels: Sequence[int] | str = "all"
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
+    def _row(self, rng: np.random.Generator) -> list[float]:
+        """The pulse as a window ``[time, time + duration]``."""
         start = draw(self.time, rng)
-        return (draw(self.amplitude, rng), 0.0, 0.0, start, start + draw(self.duration, rng))
+        return [draw(self.amplitude, rng), 0.0, 0.0, start, start + draw(self.duration, rng)]
 
 
 @dataclass(frozen=True)
@@ -152,15 +147,6 @@ class SquareWave(Disturbance):
     end: Number = math.inf
     wheels: Sequence[int] | str = "all"
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
-        return (
-            draw(self.amplitude, rng),
-            draw(self.angular_frequency, rng),
-            draw(self.phase, rng),
-            draw(self.start, rng),
-            draw(self.end, rng),
-        )
-
 
 @dataclass(frozen=True)
 class WhiteNoise(Disturbance):
@@ -173,8 +159,7 @@ class WhiteNoise(Disturbance):
     end: Number = math.inf
     wheels: Sequence[int] | str = "all"
 
-    def _row(self, rng: np.random.Generator) -> tuple[float, float, float, float, float]:
-        return (draw(self.std, rng), 0.0, 0.0, draw(self.start, rng), draw(self.end, rng))
+    row_fields: ClassVar[tuple[str | None, ...]] = ("std", None, None, "start", "end")
 
 
 DISTURBANCES: dict[str, type[Disturbance]] = {

@@ -53,12 +53,15 @@ class Trajectory(Named):
     """Base class: a reference path; :meth:`encode` turns it into a kernel row."""
 
     kind: ClassVar[int]
+    #: The fields that give the kernel row's path parameters, in order.
+    path_fields: ClassVar[tuple[str, ...]] = ()
     signed: ClassVar[frozenset[str]] = frozenset(
         {"center_x", "center_y", "phase", "heading", "heading_rate", "angular_speed", "x0", "y0", "vx", "vy"}
     )
 
     def _path_params(self, rng: np.random.Generator) -> list[float]:
-        raise NotImplementedError
+        """The path parameters of the kernel row, drawing any ranges from ``rng``."""
+        return [draw(getattr(self, name), rng) for name in self.path_fields]
 
     def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """The kernel row of this trajectory, drawing any ranges from ``rng``."""
@@ -93,6 +96,7 @@ class Circle(Trajectory):
 
     name: ClassVar[str] = "circle"
     kind: ClassVar[int] = kernel.TRAJ_CIRCLE
+    path_fields: ClassVar[tuple[str, ...]] = ("radius", "angular_speed", "center_x", "center_y", "phase")
     radius: Number = 2.0
     angular_speed: Number = 0.25
     center_x: Number = 0.0
@@ -101,11 +105,6 @@ class Circle(Trajectory):
     heading: Number = 0.0
     heading_rate: Number = 0.0
 
-    def _path_params(self, rng: np.random.Generator) -> list[float]:
-        return [
-            draw(v, rng) for v in (self.radius, self.angular_speed, self.center_x, self.center_y, self.phase)
-        ]
-
 
 @dataclass(frozen=True)
 class FigureEight(Trajectory):
@@ -113,15 +112,13 @@ class FigureEight(Trajectory):
 
     name: ClassVar[str] = "figure_eight"
     kind: ClassVar[int] = kernel.TRAJ_FIGURE_EIGHT
+    path_fields: ClassVar[tuple[str, ...]] = ("size", "angular_speed", "center_x", "center_y")
     size: Number = 2.0
     angular_speed: Number = 0.25
     center_x: Number = 0.0
     center_y: Number = 0.0
     heading: Number = 0.0
     heading_rate: Number = 0.0
-
-    def _path_params(self, rng: np.random.Generator) -> list[float]:
-        return [draw(v, rng) for v in (self.size, self.angular_speed, self.center_x, self.center_y)]
 
 
 @dataclass(frozen=True)
@@ -130,6 +127,7 @@ class Square(Trajectory):
 
     name: ClassVar[str] = "square"
     kind: ClassVar[int] = kernel.TRAJ_SQUARE
+    path_fields: ClassVar[tuple[str, ...]] = ("side", "speed", "center_x", "center_y")
     side: Number = 2.0
     speed: Number = 0.4
     center_x: Number = 0.0
@@ -144,9 +142,6 @@ class Square(Trajectory):
             if min(value if isinstance(value, tuple) else (value,)) <= 0.0:
                 raise ValueError(f"square.{field} must be > 0, got {value!r}")
 
-    def _path_params(self, rng: np.random.Generator) -> list[float]:
-        return [draw(v, rng) for v in (self.side, self.speed, self.center_x, self.center_y)]
-
 
 @dataclass(frozen=True)
 class Line(Trajectory):
@@ -154,15 +149,13 @@ class Line(Trajectory):
 
     name: ClassVar[str] = "line"
     kind: ClassVar[int] = kernel.TRAJ_LINE
+    path_fields: ClassVar[tuple[str, ...]] = ("x0", "y0", "vx", "vy")
     x0: Number = 0.0
     y0: Number = 0.0
     vx: Number = 0.4
     vy: Number = 0.0
     heading: Number = 0.0
     heading_rate: Number = 0.0
-
-    def _path_params(self, rng: np.random.Generator) -> list[float]:
-        return [draw(v, rng) for v in (self.x0, self.y0, self.vx, self.vy)]
 
 
 @dataclass(frozen=True)
