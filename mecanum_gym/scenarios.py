@@ -17,11 +17,15 @@ name               what it is
 ``randomized``     for robustness studies: a random smooth curve, true mass, inertias, friction and
                    wheel radius drawn around the nominal ones, a random windowed sine and white
                    noise on the wheels, sensor noise and a random initial offset.
-``heavy_payload``  ``paper`` with a true mass and yaw inertia 1.5 times what the model knows.
-``high_friction``  ``paper`` with five times the nominal wheel friction.
-``figure_eight``   ``paper``'s disturbance on a figure-eight path.
-``square``         ``paper``'s disturbance on a square path with sharp corners.
+``heavy_payload``  ``paper`` with a true mass and yaw inertia drawn in 1.3 to 1.7 times what the
+                   model knows.
+``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
+``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
+``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
 =================  =================================================================================
+
+The four harder presets also draw the start in +-0.1 m and +-0.05 rad around the path, so that
+each seed is another episode.
 
 The default torque limit, 30 N m a wheel, is what a 98 kg platform with four geared 400 W motors
 could give (about 15 m/s^2 of forward acceleration, far above what tracking needs). The paper shows
@@ -228,6 +232,15 @@ def _paper(**changes: Any) -> Scenario:
     return replace(base, **changes)
 
 
+_START_SPREAD = (0.1, 0.1, 0.05)
+_RANDOM_PAPER_SINE = {
+    "name": "sine",
+    "amplitude": [1.0, 3.0],
+    "angular_frequency": 1.0,
+    "start": 10.0,
+    "end": 16.0,
+}
+
 PRESETS: dict[str, Scenario] = {
     "paper": _paper(),
     "nominal": _paper(
@@ -266,25 +279,31 @@ PRESETS: dict[str, Scenario] = {
     ),
     "heavy_payload": _paper(
         name="heavy_payload",
-        uncertainty=ParameterUncertainty(mass=1.5, yaw_inertia=1.5),
-        description="paper with 1.5x the mass and yaw inertia the model knows",
+        uncertainty=ParameterUncertainty(mass=(1.3, 1.7), yaw_inertia=(1.3, 1.7)),
+        initial_offset_range=_START_SPREAD,
+        description="paper with 1.3-1.7x the mass and yaw inertia the model knows",
     ),
     "high_friction": _paper(
         name="high_friction",
-        uncertainty=ParameterUncertainty(friction=5.0),
-        description="paper with 5x the nominal wheel friction",
+        uncertainty=ParameterUncertainty(friction=(3.0, 7.0)),
+        initial_offset_range=_START_SPREAD,
+        description="paper with 3-7x the nominal wheel friction",
     ),
     "figure_eight": _paper(
         name="figure_eight",
         trajectory=make_trajectory("figure_eight"),
+        disturbances=make_disturbances([_RANDOM_PAPER_SINE]),
         initial_offset=(0.0, 0.0, 0.0),
-        description="paper disturbance on a figure-eight path",
+        initial_offset_range=_START_SPREAD,
+        description="figure-eight path, paper disturbance of amplitude 1-3 N m",
     ),
     "square": _paper(
         name="square",
         trajectory=make_trajectory("square"),
+        disturbances=make_disturbances([_RANDOM_PAPER_SINE]),
         initial_offset=(0.0, 0.0, 0.0),
-        description="paper disturbance on a square path with sharp corners",
+        initial_offset_range=_START_SPREAD,
+        description="square path with sharp corners, paper disturbance of amplitude 1-3 N m",
     ),
 }
 

@@ -121,7 +121,7 @@ def test_controllers_never_see_the_true_plant() -> None:
     env = MecanumTrackEnv("heavy_payload")
     env.reset(seed=0)
     assert env.nominal_robot.mass == 98.0
-    assert env.sim.robots[0].mass == pytest.approx(147.0)
+    assert 1.3 * 98.0 <= env.sim.robots[0].mass <= 1.7 * 98.0
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

@@ -18,10 +18,10 @@ the scenario has no random part) and writes the paper's figures as PNG files:
 and ``metrics.json`` (``{controller: {metric: value}}``, the metrics of :mod:`mecanum_gym.metrics`),
 and prints the table of :func:`paper_table`, with each controller's rank on each metric.
 
-``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, with many
-seeds where the scenario is random, and writes ``robustness.md`` (the table it prints: means and
-95 % confidence intervals, failures = early terminations), ``robustness.json`` and
-``robustness_episodes.csv``.
+``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, 100
+seeds each by default (every seed draws another plant, start or disturbance), and writes
+``robustness.md`` (the table it prints: means and 95 % confidence intervals, failures = early
+terminations), ``robustness.json`` and ``robustness_episodes.csv``.
 """
 
 from __future__ import annotations
@@ -85,10 +85,10 @@ PAPER_METRICS: tuple[str, ...] = (
 #: seed says all.
 ROBUSTNESS_SEEDS: dict[str, int] = {
     "randomized": 100,
-    "heavy_payload": 1,
-    "high_friction": 1,
-    "figure_eight": 1,
-    "square": 1,
+    "heavy_payload": 100,
+    "high_friction": 100,
+    "figure_eight": 100,
+    "square": 100,
 }
 
 _LABELS = {"pid": "PID", "smc": "SMC", "nnasmc": "NNASMC"}
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         "--seeds",
         type=int,
         default=ROBUSTNESS_SEEDS["randomized"],
-        help=f"robustness: seeds of the randomized scenario (default {ROBUSTNESS_SEEDS['randomized']})",
+        help=f"robustness: seeds per scenario (default {ROBUSTNESS_SEEDS['randomized']})",
     )
     add_env_options(parser)
     args = parser.parse_args(argv)
@@ -322,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         if args.robustness:
-            seeds = {**ROBUSTNESS_SEEDS, "randomized": args.seeds}
+            seeds = dict.fromkeys(ROBUSTNESS_SEEDS, args.seeds)
             robustness = run_robustness(seeds, env_kwargs, settle_time=args.settle_time)
         else:
             results = run_paper(env_kwargs, settle_time=args.settle_time)
