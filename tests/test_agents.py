@@ -234,7 +234,9 @@ def test_loaded_policy_is_batched_over_a_vector_env(tmp_path: Path) -> None:
     for i in range(3):
         single = load_policy(path)
         action, _ = single.predict(obs[i], episode_start=np.array([True]))
-        np.testing.assert_array_equal(action, batched[i])
+        # The scripted base is bit for bit row-wise; torch's batched matmul may round the
+        # network's float32 output differently from a batch of one, by an ulp or so.
+        np.testing.assert_allclose(action, batched[i], rtol=0.0, atol=4 * np.finfo(np.float32).eps)
 
 
 def test_pure_policy_round_trip(tmp_path: Path) -> None:
