@@ -134,18 +134,15 @@ class Impulse(Disturbance):
 
 
 @dataclass(frozen=True)
-class SquareWave(Disturbance):
-    """``amplitude * sign(sin(angular_frequency * t + phase))`` for ``start <= t <= end``."""
+class SquareWave(Sine):
+    """``amplitude * sign(sin(angular_frequency * t + phase))`` for ``start <= t <= end``.
+
+    The fields of :class:`Sine`, with an amplitude of 1 N m by default.
+    """
 
     name: ClassVar[str] = "square_wave"
     kind: ClassVar[int] = kernel.DIST_SQUARE_WAVE
-    signed: ClassVar[frozenset[str]] = frozenset({"amplitude", "phase", "angular_frequency"})
     amplitude: Number = 1.0
-    angular_frequency: Number = 1.0
-    phase: Number = 0.0
-    start: Number = 0.0
-    end: Number = math.inf
-    wheels: Sequence[int] | str = "all"
 
 
 @dataclass(frozen=True)
