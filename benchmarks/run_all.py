@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.run_all            # the full set (about 5-10 minutes on 2 cores)
+    python -m benchmarks.run_all            # the full set (about 5 minutes on 2 cores)
     python -m benchmarks.run_all --quick    # fewer sizes and repetitions (a minute or two)
     python -m benchmarks.run_all --only vector memory
 
@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import gymnasium
 import numba
 import numpy as np
+import stable_baselines3 as sb3
+import torch
 
 from benchmarks import env_throughput, evaluation_speed, memory, sb3_throughput, startup
 from benchmarks.timing import Report
@@ -106,7 +108,9 @@ def header() -> None:
     print("# MecanumTrack benchmarks")
     print(f"  machine: {os.cpu_count()} CPUs ({len(os.sched_getaffinity(0))} usable), {cpu}")
     versions = f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}"
-    print(f"  {versions}, gymnasium {gymnasium.__version__}")
+    print(
+        f"  {versions}, gymnasium {gymnasium.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}"
+    )
     threads = f"numba threads {numba.config.NUMBA_NUM_THREADS}, layer {numba.config.THREADING_LAYER}"
     blas = os.environ.get("OPENBLAS_CORETYPE", "(unset)")
     print(f"  {threads}; OPENBLAS_CORETYPE={blas} (the kernel uses no BLAS)")

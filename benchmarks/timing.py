@@ -89,16 +89,17 @@ def interleaved(runs: Sequence[Callable[[], float]], repeats: int) -> list[Sampl
 
 
 def calibrate(step: Callable[[int], float], seconds: float, minimum: int = 3) -> int:
-    """How many calls of a step take about ``seconds``.
+    """How many steps take about ``seconds``, after a first, untimed step (which may compile).
 
     :param step: ``step(count)`` runs ``count`` steps and returns the time they took, s.
     :param seconds: the wanted duration of one repetition.
     :param minimum: the fewest steps to return.
     """
+    step(1)
     count = 1
     while True:
         elapsed = step(count)
-        if elapsed >= 0.05 * seconds or count >= 1 << 20:
+        if elapsed >= 0.2 * seconds or count >= 1 << 24:
             return max(minimum, round(count * seconds / max(elapsed, 1e-9)))
         count *= 4
 
