@@ -13,7 +13,6 @@ SB3 zips and VecNormalize pickles execute code when they are loaded: load only f
 from __future__ import annotations
 
 import json
-import pickle
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -23,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from agents.algorithms import algorithm_class
 from agents.residual import (
@@ -293,7 +292,8 @@ def load_policy(path: str | Path, env: Any = None) -> LearnedPolicy:
         vn_path = zip_path.with_name(spec.vecnormalize)
         if not vn_path.is_file():
             raise FileNotFoundError(f"no such VecNormalize file: {vn_path} (named by {json_path})")
-        with vn_path.open("rb") as file:
-            vec_normalize = pickle.load(file)
+        vec_normalize = VecNormalize.load(
+            str(vn_path), DummyVecEnv([lambda: make_env(spec.env, spec.residual)])
+        )
         vec_normalize.training = False
     return LearnedPolicy(model, spec, getattr(env, "unwrapped", env), vec_normalize)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
 
 import baselines
 import mecanum_gym
@@ -286,3 +287,26 @@ def test_load_policy_rejects_an_env_of_another_layout(tmp_path: Path) -> None:
     policy = load_policy(path)
     with pytest.raises(ValueError, match="expected observations of shape"):
         policy.predict(np.zeros((2, 19), np.float32))
+
+
+def test_normalised_policy_saved_again_after_loading_gives_the_same_actions(tmp_path: Path) -> None:
+    residual = ResidualSpec(base="nnasmc", scale=0.2)
+    venv = VecNormalize(make_vec_env(lambda: make_env(ENV, residual), n_envs=1, seed=0), norm_reward=False)
+    venv.reset()
+    for _ in range(20):
+        venv.step(np.random.default_rng(0).uniform(-1, 1, (1, 4)))
+    model = make_model("ppo", venv, {"policy_kwargs": {"net_arch": [16]}}, seed=0)
+    first = save_policy(model, tmp_path / "a", PolicySpec("ppo", dict(ENV), residual), venv)
+    loaded = load_policy(first)
+    second = save_policy(loaded.model, tmp_path / "b", loaded.spec, loaded.vec_normalize)
+    assert json.loads(second.with_suffix(".json").read_text())["vecnormalize"] == "b_vecnormalize.pkl"
+    obs = np.random.default_rng(3).normal(size=(4, 15)).astype(np.float32)
+    start = np.ones(4, bool)
+    again = load_policy(second)
+    np.testing.assert_array_equal(
+        loaded.predict(obs, episode_start=start)[0], again.predict(obs, episode_start=start)[0]
+    )
+    np.testing.assert_array_equal(again.vec_normalize.obs_rms.mean, venv.obs_rms.mean)
+    (tmp_path / "b_vecnormalize.pkl").unlink()
+    with pytest.raises(FileNotFoundError, match="VecNormalize"):
+        load_policy(second)
