@@ -3,7 +3,8 @@
 # evaluation runs whole 30 s episodes on seeds 20000-20007 (model selection only).
 # Reward: NNASMC already tracks to about 0.5 mm once settled, so the default reward hardly
 # depends on the residual, and a residual trained on it drifts into offsets that NNASMC cancels
-# (doubling the control energy) and into copies of NNASMC's switching (doubling the chattering).
+# (nearly doubling the control energy) and into copies of NNASMC's switching (nearly doubling
+# the chattering, 40k-60k-step pilots).
 # The residual is trained with heavier effort and rate penalties (c_u = 0.5, c_du = 2) instead;
 # the base action is observed, so that the residual can counter the switching.
 name: residual_sac
