@@ -5,11 +5,13 @@
   actor's output layer zeroed so that training starts from the base controller.
 - :func:`save_policy` / :func:`load_policy`: a model with its JSON description, loaded behind the
   scripted controllers' batched ``predict`` interface.
+- :class:`NativeVecEnv`: SB3's ``VecEnv`` over the native vector env.
 """
 
 from __future__ import annotations
 
 from agents.algorithms import ALGORITHMS, make_model, zero_last_layer
+from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 from agents.policy import LearnedPolicy, PolicySpec, ResidualSpec, load_policy, make_env, save_policy
 from agents.residual import DEFAULT_SCALE, ResidualWrapper, compose_action, extend_observation
 
@@ -17,6 +19,7 @@ __all__ = [
     "ALGORITHMS",
     "DEFAULT_SCALE",
     "LearnedPolicy",
+    "NativeVecEnv",
     "PolicySpec",
     "ResidualSpec",
     "ResidualWrapper",
@@ -25,6 +28,7 @@ __all__ = [
     "load_policy",
     "make_env",
     "make_model",
+    "make_native_vec_env",
     "save_policy",
     "zero_last_layer",
 ]

@@ -66,3 +66,19 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert "mecanum-paper" in main
     assert "pytest" in tests
     assert tests.strip() in (ROOT / ".ci" / "run").read_text()
+
+
+def test_the_env_and_the_controllers_run_without_the_rl_stack() -> None:
+    """The layering of the packages: mecanum_gym imports neither baselines nor agents, and
+    neither it nor baselines needs torch or Stable-Baselines3."""
+    code = (
+        "import sys, gymnasium as gym, mecanum_gym, mecanum_gym.evaluation, mecanum_gym.rendering\n"
+        "env = gym.make('MecanumTrack-v0'); env.reset(seed=0)\n"
+        "assert not {'baselines', 'agents', 'train'} & set(sys.modules), sys.modules.keys()\n"
+        "import baselines\n"
+        "baselines.make('nnasmc', env).predict(env.reset(seed=0)[0])\n"
+        "heavy = {'torch', 'stable_baselines3', 'matplotlib'} & set(sys.modules)\n"
+        "assert not heavy, heavy\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
