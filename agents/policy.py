@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,24 +36,11 @@ from agents.residual import (
 from mecanum_gym import ENV_ID
 from mecanum_gym.env import MecanumTrackEnv, split_kwargs
 from mecanum_gym.observation import OBS_SIZE
+from mecanum_gym.specs import check_fields
 
 __all__ = ["LearnedPolicy", "PolicySpec", "ResidualSpec", "load_policy", "make_env", "save_policy"]
 
 ACTION_SIZE = 4
-
-
-def known_fields(cls: type, values: Any, where: str) -> dict[str, Any]:
-    """``values`` as a dict, after checking that it is a mapping of fields of the dataclass ``cls``.
-
-    :raises ValueError: not a mapping, or an unknown key.
-    """
-    if not isinstance(values, Mapping):
-        raise ValueError(f"{where} must be a mapping, got {values!r}")
-    known = {f.name for f in fields(cls)}
-    unknown = set(values) - known
-    if unknown:
-        raise ValueError(f"unknown {where} key(s) {sorted(unknown)}; known: {sorted(known)}")
-    return dict(values)
 
 
 @dataclass(frozen=True)
@@ -87,7 +74,7 @@ class ResidualSpec:
 
         :raises ValueError: an unknown key or an invalid value.
         """
-        return cls(**known_fields(cls, values, "residual"))
+        return cls(**check_fields(cls, values, "residual", noun="key"))
 
 
 def make_env(env_kwargs: Mapping[str, Any], residual: ResidualSpec | None) -> gym.Env:
@@ -150,7 +137,7 @@ class PolicySpec:
 
         :raises ValueError: an unknown key or an invalid value.
         """
-        return cls(**known_fields(cls, values, "policy description"))
+        return cls(**check_fields(cls, values, "policy description", noun="key"))
 
 
 def _paths(path: str | Path) -> tuple[Path, Path]:

@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
 from mecanum_gym.robot import RobotParams
-from mecanum_gym.specs import check_value, to_spec
+from mecanum_gym.specs import check_fields, check_value, to_spec
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
 
@@ -143,10 +143,7 @@ class Scenario:
         object.__setattr__(self, "robot", robot)
         noise = self.sensor_noise
         if isinstance(noise, Mapping):
-            unknown = set(noise) - {f.name for f in fields(SensorNoise)}
-            if unknown:
-                raise ValueError(f"unknown sensor_noise field(s) {sorted(unknown)}")
-            noise = SensorNoise(**noise)
+            noise = SensorNoise(**check_fields(SensorNoise, noise, "sensor_noise"))
         if not isinstance(noise, SensorNoise):
             raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
         object.__setattr__(self, "sensor_noise", noise)

@@ -14,7 +14,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-__all__ = ["Named", "Range", "build", "check_value", "draw", "to_spec"]
+__all__ = ["Named", "Range", "build", "check_fields", "check_value", "draw", "to_spec"]
 
 Range = tuple[float, float]
 """A ``(low, high)`` pair drawn uniformly at each reset."""
@@ -62,6 +62,22 @@ def check_value(value: Any, where: str, *, signed: bool = False, allow_range: bo
     if not signed and value < 0.0:
         raise ValueError(f"{where} must be >= 0, got {value!r}")
     return value
+
+
+def check_fields(cls: type, values: Any, where: str, *, noun: str = "field") -> dict[str, Any]:
+    """``values`` as a dict, after checking that it is a mapping of fields of the dataclass ``cls``.
+
+    :param where: what ``values`` describes, for the messages ("uncertainty", "config").
+    :param noun: what an entry is called in the messages.
+    :raises ValueError: not a mapping, or an unknown entry (the message lists the known ones).
+    """
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where} must be a mapping, got {values!r}")
+    known = {f.name for f in fields(cls)}
+    unknown = set(values) - known
+    if unknown:
+        raise ValueError(f"unknown {where} {noun}(s) {sorted(unknown)}; known: {sorted(known)}")
+    return dict(values)
 
 
 def draw(value: float | Range, rng: np.random.Generator) -> float:

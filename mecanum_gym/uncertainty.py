@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from mecanum_gym.robot import RobotParams
-from mecanum_gym.specs import Range, check_value, draw
+from mecanum_gym.specs import Range, check_fields, check_value, draw
 
 __all__ = ["ParameterUncertainty", "make_uncertainty"]
 
@@ -78,10 +78,4 @@ def make_uncertainty(spec: Any) -> ParameterUncertainty:
         return ParameterUncertainty()
     if isinstance(spec, ParameterUncertainty):
         return spec
-    if not isinstance(spec, dict):
-        raise ValueError(f"uncertainty must be a mapping of factors, got {spec!r}")
-    known = {f.name for f in fields(ParameterUncertainty)}
-    unknown = set(spec) - known
-    if unknown:
-        raise ValueError(f"unknown uncertainty field(s) {sorted(unknown)}; known: {sorted(known)}")
-    return ParameterUncertainty(**spec)
+    return ParameterUncertainty(**check_fields(ParameterUncertainty, spec, "uncertainty"))

@@ -44,13 +44,13 @@ from agents.policy import (
     LearnedPolicy,
     PolicySpec,
     ResidualSpec,
-    known_fields,
     make_env,
     observation_shape,
     save_policy,
 )
 from mecanum_gym.env import split_kwargs
 from mecanum_gym.evaluation import evaluate
+from mecanum_gym.specs import check_fields
 
 __all__ = [
     "CheckpointConfig",
@@ -178,13 +178,13 @@ class TrainConfig:
             object.__setattr__(
                 self,
                 "evaluation",
-                EvaluationConfig(**known_fields(EvaluationConfig, self.evaluation, "evaluation")),
+                EvaluationConfig(**check_fields(EvaluationConfig, self.evaluation, "evaluation", noun="key")),
             )
         if isinstance(self.checkpoint, Mapping):
             object.__setattr__(
                 self,
                 "checkpoint",
-                CheckpointConfig(**known_fields(CheckpointConfig, self.checkpoint, "checkpoint")),
+                CheckpointConfig(**check_fields(CheckpointConfig, self.checkpoint, "checkpoint", noun="key")),
             )
 
     @classmethod
@@ -193,7 +193,7 @@ class TrainConfig:
 
         :raises ValueError: an unknown key, algorithm, hyperparameter or scenario, or a bad value.
         """
-        values = known_fields(cls, values, "config")
+        values = check_fields(cls, values, "config", noun="key")
         missing = {"name", "algorithm", "timesteps"} - set(values)
         if missing:
             raise ValueError(f"config is missing {sorted(missing)}")
