@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.metrics import EpisodeRecorder
 from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
 
@@ -33,3 +36,17 @@ def closed_loop_poses(env: MecanumTrackEnv, seed: int = 0) -> NDArray[np.float64
         poses.append(info["pose"])
         done = terminated or truncated
     return np.array(poses)
+
+
+def record_episode(env: MecanumTrackEnv, policy: Any, seed: int) -> EpisodeRecorder:
+    """One episode of a batched ``predict`` policy in the single ``env``, recorded from its infos."""
+    obs, info = env.reset(seed=seed)
+    recorder = EpisodeRecorder()
+    recorder.add(info)
+    start = True
+    while not recorder.ended:
+        action, _ = policy.predict(obs[None], episode_start=np.array([start]))
+        start = False
+        obs, _, _, truncated, info = env.step(action[0])
+        recorder.add(info, truncated=truncated)
+    return recorder

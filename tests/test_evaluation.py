@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import record_episode
 from numpy.typing import NDArray
 
 from mecanum_gym.env import ControlInterface, MecanumTrackEnv
@@ -61,17 +62,7 @@ def single_env_episode(
     seed: int, scenario: str, env_kwargs: dict[str, Any]
 ) -> tuple[EpisodeRecorder, MecanumTrackEnv]:
     env = MecanumTrackEnv(scenario=scenario, **env_kwargs)
-    policy = IntegratingWheelLoop(env)
-    obs, info = env.reset(seed=seed)
-    recorder = EpisodeRecorder()
-    recorder.add(info)
-    start = True
-    while not recorder.ended:
-        action, _ = policy.predict(obs[None], episode_start=np.array([start]))
-        start = False
-        obs, _, _, truncated, info = env.step(action[0])
-        recorder.add(info, truncated=truncated)
-    return recorder, env
+    return record_episode(env, IntegratingWheelLoop(env), seed), env
 
 
 # A tight error bound makes some of these episodes terminate early (their random start is up to
@@ -243,16 +234,7 @@ def test_mecanum_eval_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[s
     ]
     # A row recomputed independently: the controller stepped in a single env.
     env = MecanumTrackEnv(scenario="randomized", duration=1.0)
-    policy = baselines.make("nnasmc", env)
-    obs, info = env.reset(seed=2)
-    recorder = EpisodeRecorder()
-    recorder.add(info)
-    start = True
-    while not recorder.ended:
-        action, _ = policy.predict(obs, episode_start=np.array([start]))
-        start = False
-        obs, _, _, truncated, info = env.step(action)
-        recorder.add(info, truncated=truncated)
+    recorder = record_episode(env, baselines.make("nnasmc", env), seed=2)
     expected = episode_metrics(recorder, torque_limit=env.torque_limit)
     row = next(r for r in rows if (r["policy"], r["scenario"], r["seed"]) == ("nnasmc", "randomized", "2"))
     for name, value in expected.items():

@@ -7,13 +7,13 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
+from conftest import record_episode
 
 import baselines
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.evaluation import evaluate
-from mecanum_gym.metrics import METRICS, EpisodeRecorder, episode_metrics
+from mecanum_gym.metrics import METRICS, episode_metrics
 from train.evaluate import scripted_policy
 from train.paper import (
     PAPER_METRICS,
@@ -29,16 +29,7 @@ from train.paper import (
 def single_env_metrics(controller: str) -> dict[str, float]:
     """The controller stepped in a single ``paper`` env, scored from its own records."""
     env = MecanumTrackEnv(scenario="paper")
-    policy = baselines.make(controller, env)
-    obs, info = env.reset(seed=0)
-    recorder = EpisodeRecorder()
-    recorder.add(info)
-    start = True
-    while not recorder.ended:
-        action, _ = policy.predict(obs, episode_start=np.array([start]))
-        start = False
-        obs, _, _, truncated, info = env.step(action)
-        recorder.add(info, truncated=truncated)
+    recorder = record_episode(env, baselines.make(controller, env), seed=0)
     return episode_metrics(recorder, torque_limit=env.torque_limit)
 
 
