@@ -18,6 +18,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from mecanum_gym.evaluation import Policy
+
 __all__ = [
     "DEFAULT_SCALE",
     "BasePolicy",
@@ -35,18 +37,8 @@ __all__ = [
 DEFAULT_SCALE = 0.2
 
 
-class BasePolicy(Protocol):
-    """A scripted policy with SB3's ``predict`` interface, batched over a leading axis."""
-
-    def predict(
-        self,
-        observation: NDArray[np.floating],
-        state: Any = None,
-        episode_start: NDArray[np.bool_] | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.floating], Any]:
-        """Actions for a batch of observations."""
-        ...
+class BasePolicy(Policy, Protocol):
+    """A scripted base controller: the batched ``predict`` of every policy, and ``reset``."""
 
     def reset(self) -> None:
         """Clear the memory of every batch row."""
