@@ -95,8 +95,7 @@ def build(spec: Any, registry: Mapping[str, type[T]], what: str) -> T:
     :param what: the kind of object, for error messages ("trajectory", "disturbance").
     :raises ValueError: unknown name or field.
     """
-    base = next(iter(registry.values())).__mro__[1]
-    if isinstance(spec, base):
+    if isinstance(spec, tuple(registry.values())):
         return spec  # type: ignore[return-value]
     if isinstance(spec, str):
         spec = {"name": spec}
