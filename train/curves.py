@@ -2,7 +2,7 @@ r"""Learning curves from the periodic evaluations of ``mecanum-train`` runs, as 
 
 ::
 
-    python -m agents.curves runs/residual_sac_s0 runs/residual_sac_s1 runs/sac_s0 ... \
+    python -m train.curves runs/residual_sac_s0 runs/residual_sac_s1 runs/sac_s0 ... \
         --out results/learning_curves.png
 
 Runs whose directory names differ only by the ``_s<seed>`` suffix form one group, drawn as the
@@ -87,7 +87,7 @@ def plot_learning_curves(runs: Sequence[str | Path], out: str | Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m agents.curves", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="run directories of mecanum-train")
     parser.add_argument("--out", default="results/learning_curves.png", help="PNG file to write")
     args = parser.parse_args(argv)

@@ -6,7 +6,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from agents.curves import group_runs, main, read_evaluations
+from train.curves import group_runs, main, read_evaluations
 
 HEADER = "timesteps,position_rmse,settled_rmse,disturbance_rmse,control_energy,chattering,terminated\n"
 
