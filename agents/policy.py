@@ -34,7 +34,8 @@ from agents.residual import (
     make_base_policy,
 )
 from mecanum_gym import ENV_ID
-from mecanum_gym.env import MecanumTrackEnv, split_kwargs
+from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.interface import split_kwargs
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.specs import check_fields
 

@@ -9,51 +9,12 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from mecanum_gym.interface import ControlInterface, split_kwargs
 from mecanum_gym.observation import observation_space
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import Scenario, make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.scenarios import Scenario
+from mecanum_gym.simulator import BatchSimulator
 
-__all__ = ["ControlInterface", "MecanumTrackEnv", "split_kwargs"]
-
-_CONFIG_KEYS = {
-    "control_period", "physics_substeps", "error_bound", "reward_position_scale",
-    "reward_heading_scale", "reward_effort_weight", "reward_rate_weight",
-}  # fmt: skip
-
-
-def split_kwargs(
-    scenario: str | dict[str, Any] | Scenario, kwargs: dict[str, Any]
-) -> tuple[Scenario, SimulationConfig]:
-    """Split the env's keyword arguments into the scenario (with its overrides) and the config.
-
-    :raises ValueError: an unknown argument, scenario or field.
-    """
-    config = SimulationConfig(**{k: v for k, v in kwargs.items() if k in _CONFIG_KEYS})
-    overrides = {k: v for k, v in kwargs.items() if k not in _CONFIG_KEYS}
-    return make_scenario(scenario, **overrides), config
-
-
-class ControlInterface:
-    """What a controller may know of an env (single or vector) besides the observation."""
-
-    scenario: Scenario
-    config: SimulationConfig
-
-    @property
-    def nominal_robot(self) -> RobotParams:
-        """The nominal robot parameters: all that a controller may know of the plant."""
-        return self.scenario.robot
-
-    @property
-    def torque_limit(self) -> float:
-        """N m that the action 1.0 maps to."""
-        return self.scenario.torque_limit
-
-    @property
-    def control_period(self) -> float:
-        """S between two actions."""
-        return self.config.control_period
+__all__ = ["MecanumTrackEnv"]
 
 
 class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.float32]]):

@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.env import ControlInterface
+from mecanum_gym.interface import ControlInterface
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, RECORD_FIELDS, aggregate_metrics, batch_metrics
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import Scenario
@@ -45,7 +45,7 @@ class Policy(Protocol):
 
 
 PolicyFactory = Callable[[ControlInterface], Policy]
-"""Builds a policy for an env (from what :class:`mecanum_gym.env.ControlInterface` tells)."""
+"""Builds a policy for an env (from what :class:`mecanum_gym.interface.ControlInterface` tells)."""
 
 _RESERVED_ENV_KWARGS = ("num_envs", "scenario", "render_mode")
 

@@ -16,7 +16,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from mecanum_gym.env import ControlInterface, split_kwargs
+from mecanum_gym.interface import ControlInterface, split_kwargs
 from mecanum_gym.observation import observation_space
 from mecanum_gym.scenarios import Scenario
 from mecanum_gym.simulator import TERMINATION_REASONS, BatchSimulator

@@ -13,8 +13,9 @@ import pytest
 from conftest import record_episode
 from numpy.typing import NDArray
 
-from mecanum_gym.env import ControlInterface, MecanumTrackEnv
+from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.evaluation import check_seeds, evaluate
+from mecanum_gym.interface import ControlInterface
 from mecanum_gym.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
 from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix

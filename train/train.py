@@ -48,8 +48,8 @@ from agents.policy import (
     observation_shape,
     save_policy,
 )
-from mecanum_gym.env import split_kwargs
 from mecanum_gym.evaluation import evaluate
+from mecanum_gym.interface import split_kwargs
 from mecanum_gym.specs import check_fields
 
 __all__ = [
