@@ -14,7 +14,6 @@ import baselines
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.metrics import METRICS, episode_metrics
-from train.evaluate import scripted_policy
 from train.paper import (
     PAPER_METRICS,
     ROBUSTNESS_SEEDS,
@@ -24,6 +23,7 @@ from train.paper import (
     rank_controllers,
     run_paper,
 )
+from train.policies import scripted_policy
 
 
 def single_env_metrics(controller: str) -> dict[str, float]:

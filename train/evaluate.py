@@ -19,101 +19,17 @@ model zip or a VecNormalize pickle runs code from it: evaluate only files you tr
 from __future__ import annotations
 
 import argparse
-import csv
-import json
-import math
 import re
 import sys
-import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from functools import partial
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from mecanum_gym.env import ControlInterface
-from mecanum_gym.evaluation import EvaluationResult, Policy, PolicyFactory, check_seeds, evaluate
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, MAIN_METRICS, METRICS
+from mecanum_gym.evaluation import check_seeds
+from train.cli import add_env_options, env_arguments
+from train.policies import evaluate_all, resolve_policy
+from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
-__all__ = [
-    "NamedPolicy",
-    "Results",
-    "add_env_options",
-    "env_arguments",
-    "evaluate_all",
-    "format_stat",
-    "json_safe",
-    "load_learned_policy",
-    "main",
-    "markdown_table",
-    "parse_seeds",
-    "resolve_policy",
-    "scripted_policy",
-    "write_episodes_csv",
-    "write_summary_json",
-]
-
-Results = dict[tuple[str, str], EvaluationResult]
-"""Evaluation results keyed by ``(policy label, scenario name)``."""
-
-
-@dataclass(frozen=True)
-class NamedPolicy:
-    """A policy to evaluate: its label in tables and how to build it for an env.
-
-    :param label: the controller name or the model path, as given.
-    :param factory: builds the policy for the evaluation's env.
-    """
-
-    label: str
-    factory: PolicyFactory
-
-
-def scripted_policy(name: str, env: ControlInterface, **options: Any) -> Policy:
-    """The scripted controller ``name`` of :mod:`baselines` for ``env``.
-
-    :raises ValueError: an unknown controller or option.
-    """
-    import baselines
-
-    return baselines.make(name, env, **options)
-
-
-def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
-    """A model saved by ``mecanum-train`` as a policy for ``env``, through :func:`agents.load_policy`.
-
-    ``agents`` (and with it torch and Stable-Baselines3) is imported only here.
-
-    :raises ValueError: no such file, or the RL dependencies are not installed.
-    """
-    if not Path(path).is_file():
-        raise ValueError(f"no such model file: {path}")
-    try:
-        from agents import load_policy
-    except ImportError as error:
-        raise ValueError(
-            f"loading {path} needs the RL part of the package (pip install 'mecanum-track[rl]'): {error}"
-        ) from error
-    try:
-        return load_policy(path, env)
-    except FileNotFoundError as error:
-        raise ValueError(str(error)) from error
-
-
-def resolve_policy(spec: str) -> NamedPolicy:
-    """A controller name of :data:`baselines.CONTROLLERS`, or the path of a saved model.
-
-    :raises ValueError: neither a controller name nor an existing file.
-    """
-    from baselines import CONTROLLERS
-
-    if spec in CONTROLLERS:
-        return NamedPolicy(spec, partial(scripted_policy, spec))
-    if Path(spec).is_file():
-        return NamedPolicy(spec, partial(load_learned_policy, spec))
-    raise ValueError(
-        f"unknown policy {spec!r}: neither a controller ({', '.join(CONTROLLERS)}) nor a model file"
-    )
+__all__ = ["main", "parse_seeds"]
 
 
 _SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
@@ -135,135 +51,6 @@ def parse_seeds(specs: Sequence[str]) -> list[int]:
             raise ValueError(f"seed range {token!r} is reversed")
         seeds.extend(range(first, last + 1))
     return list(check_seeds(seeds))
-
-
-def evaluate_all(
-    policies: Sequence[NamedPolicy],
-    scenarios: Sequence[str],
-    seeds: Sequence[int] | Mapping[str, Sequence[int]],
-    env_kwargs: Mapping[str, Any] | None = None,
-    *,
-    settle_time: float = DEFAULT_SETTLE_TIME,
-    keep_records: bool = False,
-    log: bool = True,
-) -> Results:
-    """Evaluate every policy on every scenario.
-
-    :param policies: what to evaluate.
-    :param scenarios: preset names.
-    :param seeds: the seeds of every scenario, or a mapping from scenario to its seeds.
-    :param env_kwargs: env arguments (``control_period``, scenario overrides such as ``duration``).
-    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
-    :param keep_records: keep the episodes' records.
-    :param log: print a line per evaluation to stderr.
-    :raises ValueError: see :func:`mecanum_gym.evaluation.evaluate`.
-    """
-    labels = [policy.label for policy in policies]
-    for what, names in (("policy", labels), ("scenario", list(scenarios))):
-        duplicates = sorted({name for name in names if names.count(name) > 1})
-        if duplicates:
-            raise ValueError(f"each {what} may be given once, got {duplicates} more than once")
-    results: Results = {}
-    for policy in policies:
-        for scenario in scenarios:
-            scenario_seeds = seeds[scenario] if isinstance(seeds, Mapping) else seeds
-            start = time.perf_counter()
-            results[policy.label, scenario] = evaluate(
-                policy.factory,
-                scenario,
-                scenario_seeds,
-                env_kwargs,
-                settle_time=settle_time,
-                keep_records=keep_records,
-            )
-            if log:
-                print(
-                    f"{policy.label} on {scenario}: {len(scenario_seeds)} episode(s) in "
-                    f"{time.perf_counter() - start:.1f} s",
-                    file=sys.stderr,
-                )
-    return results
-
-
-def format_stat(stats: Mapping[str, float]) -> str:
-    """``mean ± ci95`` with 3 significant digits (the mean alone below two episodes, n/a without any)."""
-    if stats["n"] == 0:
-        return "n/a"
-    if math.isnan(stats["ci95"]):
-        return f"{stats['mean']:.3g}"
-    return f"{stats['mean']:.3g} ± {stats['ci95']:.2g}"
-
-
-def markdown_table(results: Results, metrics: Sequence[str] = MAIN_METRICS) -> str:
-    """One row per ``(policy, scenario)``: episodes, early terminations and ``mean ± ci95`` of ``metrics``."""
-    header = ["policy", "scenario", "episodes", "failures"]
-    header += [f"{name} [{METRICS[name].unit}]" for name in metrics]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for (label, scenario), result in results.items():
-        failures = sum(episode["terminated"] for episode in result.episodes)
-        cells = [label, scenario, str(len(result.episodes)), str(round(failures))]
-        cells += [format_stat(result.summary[name]) for name in metrics]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def write_episodes_csv(path: Path, results: Results) -> None:
-    """One row per policy, scenario and seed, with every metric (empty where undefined)."""
-    with path.open("w", newline="") as file:
-        writer = csv.writer(file)
-        writer.writerow(["policy", "scenario", "seed", *METRICS])
-        for (label, scenario), result in results.items():
-            for seed, episode in zip(result.seeds, result.episodes, strict=True):
-                values = ["" if math.isnan(episode[name]) else repr(episode[name]) for name in METRICS]
-                writer.writerow([label, scenario, seed, *values])
-
-
-def json_safe(value: Any) -> Any:
-    """``value`` with NaN floats replaced by None (JSON has no NaN)."""
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    if isinstance(value, Mapping):
-        return {key: json_safe(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(item) for item in value]
-    return value
-
-
-def write_summary_json(path: Path, results: Results, settings: Mapping[str, Any]) -> None:
-    """``{"settings": ..., "results": {policy: {scenario: {metric: {mean, std, ci95, cvar, n}}}}}``."""
-    summary: dict[str, dict[str, Any]] = {}
-    for (label, scenario), result in results.items():
-        summary.setdefault(label, {})[scenario] = result.summary
-    document = {
-        "settings": dict(settings),
-        "metrics": {k: v.unit for k, v in METRICS.items()},
-        "results": summary,
-    }
-    path.write_text(json.dumps(json_safe(document), indent=2) + "\n")
-
-
-def env_arguments(control_period: float | None, duration: float | None) -> dict[str, Any]:
-    """The env arguments of the command line options that were given."""
-    kwargs: dict[str, Any] = {}
-    if control_period is not None:
-        kwargs["control_period"] = control_period
-    if duration is not None:
-        kwargs["duration"] = duration
-    return kwargs
-
-
-def add_env_options(parser: argparse.ArgumentParser) -> None:
-    """``--control-period``, ``--duration`` and ``--settle-time``, shared with ``mecanum-paper``."""
-    parser.add_argument("--control-period", type=float, default=None, help="s between actions (default 0.01)")
-    parser.add_argument(
-        "--duration", type=float, default=None, help="episode length, s (default: the scenario's)"
-    )
-    parser.add_argument(
-        "--settle-time",
-        type=float,
-        default=DEFAULT_SETTLE_TIME,
-        help=f"settled_rmse leaves out t < this, s (default {DEFAULT_SETTLE_TIME:g})",
-    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -42,17 +42,9 @@ from matplotlib.patches import Rectangle
 from baselines import CONTROLLERS
 from mecanum_gym.evaluation import EvaluationResult
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, METRICS, inferred_disturbance_window, position_errors
-from train.evaluate import (
-    Results,
-    add_env_options,
-    env_arguments,
-    evaluate_all,
-    json_safe,
-    markdown_table,
-    resolve_policy,
-    write_episodes_csv,
-    write_summary_json,
-)
+from train.cli import add_env_options, env_arguments
+from train.policies import evaluate_all, resolve_policy
+from train.reporting import Results, json_safe, markdown_table, write_episodes_csv, write_summary_json
 
 __all__ = [
     "PAPER_METRICS",

@@ -1,0 +1,130 @@
+"""Policies by name (a controller of :mod:`baselines` or a saved model) and their joint evaluation.
+
+:func:`evaluate_all` runs every policy on every scenario for the same seeds through
+:func:`mecanum_gym.evaluation.evaluate`, so that all of them face the same episodes; ``mecanum-eval``
+and ``mecanum-paper`` use it.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from mecanum_gym.evaluation import Policy, PolicyFactory, evaluate
+from mecanum_gym.interface import ControlInterface
+from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
+from train.reporting import Results
+
+__all__ = ["NamedPolicy", "evaluate_all", "load_learned_policy", "resolve_policy", "scripted_policy"]
+
+
+@dataclass(frozen=True)
+class NamedPolicy:
+    """A policy to evaluate: its label in tables and how to build it for an env.
+
+    :param label: the controller name or the model path, as given.
+    :param factory: builds the policy for the evaluation's env.
+    """
+
+    label: str
+    factory: PolicyFactory
+
+
+def scripted_policy(name: str, env: ControlInterface, **options: Any) -> Policy:
+    """The scripted controller ``name`` of :mod:`baselines` for ``env``.
+
+    :raises ValueError: an unknown controller or option.
+    """
+    import baselines
+
+    return baselines.make(name, env, **options)
+
+
+def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
+    """A model saved by ``mecanum-train`` as a policy for ``env``, through :func:`agents.load_policy`.
+
+    ``agents`` (and with it torch and Stable-Baselines3) is imported only here.
+
+    :raises ValueError: no such file, or the RL dependencies are not installed.
+    """
+    if not Path(path).is_file():
+        raise ValueError(f"no such model file: {path}")
+    try:
+        from agents import load_policy
+    except ImportError as error:
+        raise ValueError(
+            f"loading {path} needs the RL part of the package (pip install 'mecanum-track[rl]'): {error}"
+        ) from error
+    try:
+        return load_policy(path, env)
+    except FileNotFoundError as error:
+        raise ValueError(str(error)) from error
+
+
+def resolve_policy(spec: str) -> NamedPolicy:
+    """A controller name of :data:`baselines.CONTROLLERS`, or the path of a saved model.
+
+    :raises ValueError: neither a controller name nor an existing file.
+    """
+    from baselines import CONTROLLERS
+
+    if spec in CONTROLLERS:
+        return NamedPolicy(spec, partial(scripted_policy, spec))
+    if Path(spec).is_file():
+        return NamedPolicy(spec, partial(load_learned_policy, spec))
+    raise ValueError(
+        f"unknown policy {spec!r}: neither a controller ({', '.join(CONTROLLERS)}) nor a model file"
+    )
+
+
+def evaluate_all(
+    policies: Sequence[NamedPolicy],
+    scenarios: Sequence[str],
+    seeds: Sequence[int] | Mapping[str, Sequence[int]],
+    env_kwargs: Mapping[str, Any] | None = None,
+    *,
+    settle_time: float = DEFAULT_SETTLE_TIME,
+    keep_records: bool = False,
+    log: bool = True,
+) -> Results:
+    """Evaluate every policy on every scenario.
+
+    :param policies: what to evaluate.
+    :param scenarios: preset names.
+    :param seeds: the seeds of every scenario, or a mapping from scenario to its seeds.
+    :param env_kwargs: env arguments (``control_period``, scenario overrides such as ``duration``).
+    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param keep_records: keep the episodes' records.
+    :param log: print a line per evaluation to stderr.
+    :raises ValueError: see :func:`mecanum_gym.evaluation.evaluate`.
+    """
+    labels = [policy.label for policy in policies]
+    for what, names in (("policy", labels), ("scenario", list(scenarios))):
+        duplicates = sorted({name for name in names if names.count(name) > 1})
+        if duplicates:
+            raise ValueError(f"each {what} may be given once, got {duplicates} more than once")
+    results: Results = {}
+    for policy in policies:
+        for scenario in scenarios:
+            scenario_seeds = seeds[scenario] if isinstance(seeds, Mapping) else seeds
+            start = time.perf_counter()
+            results[policy.label, scenario] = evaluate(
+                policy.factory,
+                scenario,
+                scenario_seeds,
+                env_kwargs,
+                settle_time=settle_time,
+                keep_records=keep_records,
+            )
+            if log:
+                print(
+                    f"{policy.label} on {scenario}: {len(scenario_seeds)} episode(s) in "
+                    f"{time.perf_counter() - start:.1f} s",
+                    file=sys.stderr,
+                )
+    return results
