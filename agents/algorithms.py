@@ -26,6 +26,9 @@ ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ppo": PPO
 #: Constructor arguments that the training script sets itself.
 _RESERVED = {"policy", "env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model"}
 
+#: Arguments of the policy's constructor that the algorithm passes itself.
+_SET_BY_SB3 = {"self", "observation_space", "action_space", "lr_schedule", "use_sde"}
+
 
 def algorithm_class(name: str) -> type[BaseAlgorithm]:
     """The SB3 class of ``name`` (``"sac"``, ``"td3"``, ``"ppo"``).
@@ -41,7 +44,7 @@ def check_hyperparameters(name: str, hyperparameters: Mapping[str, Any]) -> None
     """Check that every hyperparameter is a constructor argument of the algorithm ``name``.
 
     :raises ValueError: an unknown algorithm, an unknown or reserved hyperparameter, or a
-        ``policy_kwargs`` that is not a mapping.
+        ``policy_kwargs`` that is not a mapping or holds an argument the MLP policy does not take.
     """
     cls = algorithm_class(name)
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self"} - _RESERVED
@@ -59,6 +62,11 @@ def check_hyperparameters(name: str, hyperparameters: Mapping[str, Any]) -> None
     policy_kwargs = hyperparameters.get("policy_kwargs", {})
     if not isinstance(policy_kwargs, Mapping):
         raise ValueError(f"policy_kwargs must be a mapping, got {policy_kwargs!r}")
+    policy_class = cls.policy_aliases["MlpPolicy"]
+    accepted = set(inspect.signature(policy_class.__init__).parameters) - _SET_BY_SB3
+    unknown = set(policy_kwargs) - accepted
+    if unknown:
+        raise ValueError(f"unknown {name} policy_kwargs {sorted(unknown)}; known: {sorted(accepted)}")
 
 
 def zero_last_layer(model: BaseAlgorithm) -> None:

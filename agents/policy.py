@@ -60,10 +60,19 @@ class ResidualSpec:
     observe_base: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.base, str):
-            raise ValueError(f"residual base must be a controller name, got {self.base!r}")
+        import baselines
+
+        if not isinstance(self.base, str) or self.base not in baselines.CONTROLLERS:
+            raise ValueError(
+                f"residual base must be one of the controllers {list(baselines.CONTROLLERS)}, "
+                f"got {self.base!r}"
+            )
         if not isinstance(self.base_options, Mapping):
             raise ValueError(f"residual base_options must be a mapping, got {self.base_options!r}")
+        try:
+            baselines.check_options(self.base, self.base_options)
+        except ValueError as error:
+            raise ValueError(f"residual base_options: {error}") from error
         object.__setattr__(self, "base_options", dict(self.base_options))
         object.__setattr__(self, "scale", check_scale(self.scale))
         if not isinstance(self.observe_base, bool):

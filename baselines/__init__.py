@@ -18,9 +18,11 @@ control period and the torque limit, then see only observations, and speak Stabl
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from baselines.nnasmc import NNASMCPolicy
+from baselines.options import resolve_options
 from baselines.pid import PIDPolicy
 from baselines.policy import ControlContext, ScriptedPolicy, control_context
 from baselines.smc import SMCPolicy
@@ -32,6 +34,7 @@ __all__ = [
     "PIDPolicy",
     "SMCPolicy",
     "ScriptedPolicy",
+    "check_options",
     "control_context",
     "make",
 ]
@@ -44,6 +47,16 @@ _POLICIES: dict[str, type[ScriptedPolicy]] = {
 
 #: The controllers' names, weakest first as the paper ranks them.
 CONTROLLERS: tuple[str, ...] = tuple(_POLICIES)
+
+
+def check_options(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The effective options of the controller ``name`` for ``options``, without building it.
+
+    :raises ValueError: an unknown name or option, or a bad option value.
+    """
+    if name not in _POLICIES:
+        raise ValueError(f"unknown controller {name!r}; known: {list(CONTROLLERS)}")
+    return resolve_options(name, _POLICIES[name].declared_options, options)
 
 
 def make(name: str, env: Any, **options: Any) -> ScriptedPolicy:

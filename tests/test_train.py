@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from agents import load_policy
+from mecanum_gym.evaluation import evaluate
 from train.train import TrainConfig, load_config, main, train
 
 CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
@@ -50,7 +51,6 @@ def test_smoke_training_gives_a_loadable_model(name: str, tmp_path: Path) -> Non
     steps = [int(row["timesteps"]) for row in rows]
     assert steps[0] == 0 and steps[-1] == model.num_timesteps and len(steps) >= 3
     assert steps == sorted(steps) and 150 <= steps[1] < 300
-    best = min(rows, key=lambda row: float(row["position_rmse"]))
     assert all(np.isfinite(float(row["position_rmse"])) for row in rows)
     assert list((tmp_path / "checkpoints").glob("rl_model_*_steps.zip"))
     assert list((tmp_path / "tb").iterdir())
@@ -59,7 +59,17 @@ def test_smoke_training_gives_a_loadable_model(name: str, tmp_path: Path) -> Non
         obs = np.zeros((2, 15), np.float32)
         action, _ = policy.predict(obs, episode_start=np.ones(2, bool))
         assert action.shape == (2, 4) and np.all(np.abs(action) <= 1.0)
-    assert float(best["position_rmse"]) == min(float(row["position_rmse"]) for row in rows)
+    # best_model.zip, evaluated again on the evaluation seeds, scores the best logged evaluation.
+    config = quick(name)
+    env = config.evaluation_env
+    result = evaluate(
+        lambda vec_env: load_policy(tmp_path / "best_model.zip", vec_env),
+        env.pop("scenario"),
+        [config.evaluation.seed + i for i in range(config.evaluation.episodes)],
+        env,
+    )
+    errors = [float(row["position_rmse"]) for row in rows]
+    assert result.summary["position_rmse"]["mean"] == min(errors)
 
 
 def test_resumed_run_continues_the_step_count(tmp_path: Path) -> None:
@@ -116,8 +126,7 @@ def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixt
     )
     assert load_policy(out / "final_model").model.num_timesteps == 120
     assert "final_model.zip" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        main(["--config", str(config), "--out", str(out), "--no-progress-bar"])
+    assert main(["--config", str(config), "--out", str(out), "--no-progress-bar"]) == 2
     assert "already holds a run" in capsys.readouterr().err
 
 
@@ -131,6 +140,11 @@ def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixt
         ({"hyperparameters": {"learning_rat": 0.1}}, "learning_rat"),
         ({"residual": {"base": "nnasmc", "scal": 0.2}}, "scal"),
         ({"residual": {"base": "nnasmc", "scale": 0.0}}, "scale"),
+        ({"residual": {"base": "nnasmcc"}}, "residual base.*'nnasmcc'"),
+        ({"residual": {"base": "smc", "base_options": {"sgn": "sat", "lamda": 1}}}, "base_options.*lamda"),
+        ({"residual": {"base": "smc", "base_options": {"sgn": "bad"}}}, "base_options.*sgn"),
+        ({"hyperparameters": {"policy_kwargs": {"net_arc": [8]}}}, "policy_kwargs.*net_arc"),
+        ({"env": {"scenario": "missing.yaml"}}, "no such scenario file"),
         ({"evaluation": {"every": 0}}, "evaluation.every"),
         ({"evaluation": {"env": {"scenario": "moon"}}}, "unknown scenario 'moon'"),
         ({"checkpoint": {"often": 1}}, "often"),
@@ -147,24 +161,62 @@ def test_a_bad_config_fails_before_training(
     with pytest.raises(ValueError, match=message):
         load_config(path)
     out = tmp_path / "never"
-    with pytest.raises(SystemExit):
-        main(["--config", str(path), "--out", str(out)])
-    assert "bad.yaml" in capsys.readouterr().err
+    assert main(["--config", str(path), "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("mecanum-train: error: ") and "bad.yaml" in error and error.count("\n") == 1
+    assert not out.exists()
+
+
+def test_yaml_that_does_not_parse_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\nalgorithm: [sac\n")
+    with pytest.raises(ValueError, match=r"broken\.yaml is not valid YAML"):
+        load_config(path)
+    assert main(["--config", str(path), "--out", str(tmp_path / "never")]) == 2
+    assert "not valid YAML" in capsys.readouterr().err
+    assert not (tmp_path / "never").exists()
+
+
+def test_a_scenario_file_in_the_config_is_read_into_it(tmp_path: Path) -> None:
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "slow.yaml").write_text("base: paper\ntorque_limit: 12.5\n")
+    values = yaml.safe_load((CONFIGS / "residual_ppo.yaml").read_text())
+    values["env"]["scenario"] = "scenarios/slow.yaml"
+    values["evaluation"]["env"] = {"scenario": "scenarios/slow.yaml", "duration": 2.0}
+    path = tmp_path / "with_file.yaml"
+    path.write_text(yaml.safe_dump(values))
+    config = load_config(path)
+    assert config.env["scenario"] == {"base": "paper", "torque_limit": 12.5}
+    assert config.evaluation_env["scenario"] == {"base": "paper", "torque_limit": 12.5}
+    assert config.policy_spec().env["scenario"]["torque_limit"] == 12.5
+    (tmp_path / "scenarios" / "slow.yaml").write_text("base: paper\ntorque_limt: 12.5\n")
+    with pytest.raises(ValueError, match=r"slow\.yaml.*torque_limt"):
+        load_config(path)
+
+
+def test_a_corrupt_checkpoint_is_refused_before_anything_is_created(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    checkpoint = tmp_path / "rl_model_100_steps.zip"
+    checkpoint.write_bytes(b"PK\x03\x04 not really a zip")
+    out = tmp_path / "run"
+    args = ["--config", str(CONFIGS / "sac.yaml"), "--out", str(out), "--resume", str(checkpoint)]
+    assert main(args) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("mecanum-train: error: cannot load checkpoint") and error.count("\n") == 1
     assert not out.exists()
 
 
 def test_missing_config_or_checkpoint_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(FileNotFoundError, match=r"nope\.yaml"):
         load_config(tmp_path / "nope.yaml")
-    with pytest.raises(SystemExit):
-        main(
-            [
-                "--config",
-                str(CONFIGS / "sac.yaml"),
-                "--out",
-                str(tmp_path),
-                "--resume",
-                str(tmp_path / "c.zip"),
-            ]
-        )
+    args = [
+        "--config",
+        str(CONFIGS / "sac.yaml"),
+        "--out",
+        str(tmp_path),
+        "--resume",
+        str(tmp_path / "c.zip"),
+    ]
+    assert main(args) == 2
     assert "no such checkpoint" in capsys.readouterr().err

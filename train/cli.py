@@ -1,13 +1,101 @@
-"""What the command lines share: the env options of ``mecanum-eval`` and ``mecanum-paper``."""
+"""What the command lines share: env options, scenario files, the output directory and the error path.
+
+Every command reports bad input the same way: one line ``PROG: error: MESSAGE`` on stderr and exit
+status 2, before anything is computed or created where it can be checked first.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
+from mecanum_gym.scenarios import PRESETS, make_scenario
 
-__all__ = ["add_env_options", "env_arguments"]
+__all__ = [
+    "ERROR_STATUS",
+    "add_env_options",
+    "env_arguments",
+    "fail",
+    "load_scenario_file",
+    "prepare_output",
+    "scenario_spec",
+]
+
+#: The exit status of a command given bad input (argparse's).
+ERROR_STATUS = 2
+
+
+def fail(prog: str, error: BaseException | str) -> int:
+    """Print ``PROG: error: MESSAGE`` on one line of stderr; returns :data:`ERROR_STATUS`."""
+    message = " ".join(str(error).split())
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    return ERROR_STATUS
+
+
+def prepare_output(out: str | Path, option: str = "--out") -> Path:
+    """Create the directory ``out`` (and its parents) and check that files can be written in it.
+
+    :raises ValueError: ``out`` is an existing file, cannot be created, or is not writable.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{option} {out} is an existing file, not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise ValueError(f"{option} {out} cannot be created or written: {reason}") from error
+    return out
+
+
+def load_scenario_file(path: str | Path) -> dict[str, Any]:
+    """The scenario of a YAML file, read with ``yaml.safe_load`` and validated as keyword arguments are.
+
+    The file holds a mapping as :func:`mecanum_gym.scenarios.make_scenario` takes it, e.g.
+    ``{"base": "paper", "torque_limit": 50, "disturbances": [...]}``.
+
+    :returns: the mapping, checked by building the scenario.
+    :raises ValueError: no such file, YAML that does not parse, or not a valid scenario.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"no such scenario file: {path}")
+    try:
+        import yaml
+    except ImportError as error:
+        raise ValueError(f"reading {path} needs PyYAML (pip install pyyaml)") from error
+    try:
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path} is not valid YAML: {error}") from error
+    if not isinstance(values, dict):
+        raise ValueError(f"{path} must hold a mapping of scenario fields, got {values!r}")
+    try:
+        make_scenario(values)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from error
+    return values
+
+
+def scenario_spec(spec: str, relative_to: str | Path | None = None) -> str | dict[str, Any]:
+    """A preset name as is, or the scenario of a YAML file (``.yaml`` or ``.yml``).
+
+    :param spec: a preset name of :data:`mecanum_gym.scenarios.PRESETS` or a file path.
+    :param relative_to: the directory a relative file path starts from (default: the working one).
+    :raises ValueError: neither a preset nor a readable scenario file.
+    """
+    if spec in PRESETS:
+        return spec
+    if Path(spec).suffix in (".yaml", ".yml"):
+        path = Path(spec) if relative_to is None else Path(relative_to) / spec
+        return load_scenario_file(path)
+    raise ValueError(f"unknown scenario {spec!r}: neither a preset ({', '.join(PRESETS)}) nor a .yaml file")
 
 
 def env_arguments(control_period: float | None, duration: float | None) -> dict[str, Any]:

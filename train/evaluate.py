@@ -3,13 +3,18 @@ r"""``mecanum-eval``: score scripted controllers and saved models on scenarios a
 ::
 
     mecanum-eval --policy pid smc nnasmc runs/residual_sac_s0/best_model.zip \\
-                 --scenario paper randomized --seeds 0-99 --out results/eval [--control-period 0.01]
+                 --scenario paper randomized my_scenario.yaml --seeds 0-99 --out results/eval \\
+                 [--control-period 0.01]
 
 Every policy runs on every scenario for the same seeds through
 :func:`mecanum_gym.evaluation.evaluate`, so all of them face the same episodes. The command prints
 a Markdown table (policy x scenario, mean +- half-width of the 95 % confidence interval of the
 main metrics, and the number of early terminations) and writes ``DIR/episodes.csv`` (one row per
 policy, scenario and seed) and ``DIR/summary.json`` (the aggregate of every metric).
+
+A scenario is a preset name or a YAML file holding a scenario mapping (read with
+``yaml.safe_load``, checked as keyword arguments are, see :func:`train.cli.load_scenario_file`);
+a file is labelled by its path in the table and files.
 
 A policy is a controller name of :mod:`baselines` (``pid``, ``smc``, ``nnasmc``) or the path of a
 model saved by ``mecanum-train`` (a ``.zip``, loaded by :func:`agents.load_policy`). Loading a
@@ -20,12 +25,12 @@ from __future__ import annotations
 
 import argparse
 import re
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from mecanum_gym.evaluation import check_seeds
-from train.cli import add_env_options, env_arguments
+from mecanum_gym.interface import split_kwargs
+from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
@@ -61,7 +66,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--policy", nargs="+", required=True, help="controller names (pid smc nnasmc) or saved model zips"
     )
-    parser.add_argument("--scenario", nargs="+", default=["paper"], help="scenario presets (default paper)")
+    parser.add_argument(
+        "--scenario",
+        nargs="+",
+        default=["paper"],
+        help="scenario presets or YAML scenario files (default paper)",
+    )
     parser.add_argument(
         "--seeds", nargs="+", default=["0-99"], help="seeds, e.g. 0-99 or 0,5,7 (default 0-99)"
     )
@@ -72,11 +82,13 @@ def main(argv: list[str] | None = None) -> int:
         seeds = parse_seeds(args.seeds)
         policies = [resolve_policy(spec) for spec in args.policy]
         env_kwargs = env_arguments(args.control_period, args.duration)
-        results = evaluate_all(policies, args.scenario, seeds, env_kwargs, settle_time=args.settle_time)
+        scenarios = [(name, scenario_spec(name)) for name in args.scenario]
+        for _, spec in scenarios:
+            split_kwargs(spec, env_kwargs)
+        prepare_output(args.out)
+        results = evaluate_all(policies, scenarios, seeds, env_kwargs, settle_time=args.settle_time)
     except ValueError as error:
-        print(f"mecanum-eval: error: {error}", file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
+        return fail(parser.prog, error)
     write_episodes_csv(args.out / "episodes.csv", results)
     settings = {
         "policies": args.policy,

@@ -41,8 +41,9 @@ from matplotlib.patches import Rectangle
 
 from baselines import CONTROLLERS
 from mecanum_gym.evaluation import EvaluationResult
+from mecanum_gym.interface import split_kwargs
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, METRICS, inferred_disturbance_window, position_errors
-from train.cli import add_env_options, env_arguments
+from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, json_safe, markdown_table, write_episodes_csv, write_summary_json
 
@@ -92,16 +93,19 @@ def run_paper(
     controllers: Sequence[str] = CONTROLLERS,
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
+    scenario: str = "paper",
 ) -> dict[str, EvaluationResult]:
-    """Each controller on the ``paper`` scenario, seed 0, with its records kept.
+    """Each controller on ``scenario``, seed 0, with its records kept.
 
     :param env_kwargs: env arguments, e.g. ``control_period`` or a shorter ``duration``.
     :param controllers: names for :func:`baselines.make`.
     :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param scenario: a preset name or a YAML scenario file (see :func:`train.cli.scenario_spec`).
+    :raises ValueError: an unknown scenario or a bad scenario file.
     """
     results = evaluate_all(
         [resolve_policy(name) for name in controllers],
-        ["paper"],
+        [(scenario, scenario_spec(scenario))],
         [0],
         env_kwargs,
         settle_time=settle_time,
@@ -277,14 +281,14 @@ def run_robustness(
 ) -> Results:
     """Each controller on each scenario of ``seeds``, with seeds ``0 .. n - 1``.
 
-    :param seeds: ``{scenario: number of seeds}``.
+    :param seeds: ``{scenario: number of seeds}``, a scenario being a preset name or a YAML file.
     :param env_kwargs: env arguments, e.g. ``control_period``.
     :param controllers: names for :func:`baselines.make`.
     :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
     """
     return evaluate_all(
         [resolve_policy(name) for name in controllers],
-        list(seeds),
+        [(scenario, scenario_spec(scenario)) for scenario in seeds],
         {scenario: list(range(count)) for scenario, count in seeds.items()},
         env_kwargs,
         settle_time=settle_time,
@@ -306,6 +310,13 @@ def main(argv: list[str] | None = None) -> int:
         default=ROBUSTNESS_SEEDS["randomized"],
         help=f"robustness: seeds per scenario (default {ROBUSTNESS_SEEDS['randomized']})",
     )
+    parser.add_argument(
+        "--scenario",
+        nargs="+",
+        default=None,
+        help="preset or YAML scenario file: the experiment's (default paper) or, with --robustness, "
+        "the scenarios (default: " + " ".join(ROBUSTNESS_SEEDS) + ")",
+    )
     add_env_options(parser)
     args = parser.parse_args(argv)
     env_kwargs = env_arguments(args.control_period, args.duration)
@@ -313,15 +324,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        names = args.scenario or (list(ROBUSTNESS_SEEDS) if args.robustness else ["paper"])
+        if not args.robustness and len(names) != 1:
+            raise ValueError(f"the experiment runs on one --scenario, got {len(names)}: {names}")
+        for name in names:
+            split_kwargs(scenario_spec(name), env_kwargs)
+        prepare_output(args.out)
         if args.robustness:
-            seeds = dict.fromkeys(ROBUSTNESS_SEEDS, args.seeds)
+            seeds = dict.fromkeys(names, args.seeds)
             robustness = run_robustness(seeds, env_kwargs, settle_time=args.settle_time)
         else:
-            results = run_paper(env_kwargs, settle_time=args.settle_time)
+            results = run_paper(env_kwargs, settle_time=args.settle_time, scenario=names[0])
     except ValueError as error:
-        print(f"mecanum-paper: error: {error}", file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
+        return fail(parser.prog, error)
     if args.robustness:
         table = markdown_table(robustness)
         (args.out / "robustness.md").write_text(table + "\n")

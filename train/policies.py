@@ -84,7 +84,7 @@ def resolve_policy(spec: str) -> NamedPolicy:
 
 def evaluate_all(
     policies: Sequence[NamedPolicy],
-    scenarios: Sequence[str],
+    scenarios: Sequence[str | tuple[str, str | Mapping[str, Any]]],
     seeds: Sequence[int] | Mapping[str, Sequence[int]],
     env_kwargs: Mapping[str, Any] | None = None,
     *,
@@ -95,8 +95,9 @@ def evaluate_all(
     """Evaluate every policy on every scenario.
 
     :param policies: what to evaluate.
-    :param scenarios: preset names.
-    :param seeds: the seeds of every scenario, or a mapping from scenario to its seeds.
+    :param scenarios: preset names, or ``(label, scenario)`` pairs (a scenario read from a file:
+        its path and its mapping); the label keys the results.
+    :param seeds: the seeds of every scenario, or a mapping from scenario label to its seeds.
     :param env_kwargs: env arguments (``control_period``, scenario overrides such as ``duration``).
     :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
     :param keep_records: keep the episodes' records.
@@ -104,18 +105,19 @@ def evaluate_all(
     :raises ValueError: see :func:`mecanum_gym.evaluation.evaluate`.
     """
     labels = [policy.label for policy in policies]
-    for what, names in (("policy", labels), ("scenario", list(scenarios))):
+    named = [(item, item) if isinstance(item, str) else item for item in scenarios]
+    for what, names in (("policy", labels), ("scenario", [label for label, _ in named])):
         duplicates = sorted({name for name in names if names.count(name) > 1})
         if duplicates:
             raise ValueError(f"each {what} may be given once, got {duplicates} more than once")
     results: Results = {}
     for policy in policies:
-        for scenario in scenarios:
+        for scenario, spec in named:
             scenario_seeds = seeds[scenario] if isinstance(seeds, Mapping) else seeds
             start = time.perf_counter()
             results[policy.label, scenario] = evaluate(
                 policy.factory,
-                scenario,
+                spec,
                 scenario_seeds,
                 env_kwargs,
                 settle_time=settle_time,

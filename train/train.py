@@ -51,6 +51,7 @@ from agents.policy import (
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.specs import check_fields
+from train.cli import fail, prepare_output, scenario_spec
 
 __all__ = [
     "CheckpointConfig",
@@ -59,6 +60,7 @@ __all__ = [
     "evaluate_model",
     "load_config",
     "main",
+    "prepare_run",
     "train",
 ]
 
@@ -228,6 +230,10 @@ class TrainConfig:
 def load_config(path: str | Path) -> TrainConfig:
     """Read a YAML config.
 
+    ``env.scenario`` and ``evaluation.env.scenario`` may name a YAML scenario file (a relative path
+    starts from the config's folder, see :func:`train.cli.load_scenario_file`); its mapping takes
+    the name's place in the config.
+
     :raises FileNotFoundError: no such file.
     :raises ValueError: not a valid config (see :meth:`TrainConfig.from_dict`).
     """
@@ -235,9 +241,33 @@ def load_config(path: str | Path) -> TrainConfig:
     if not path.is_file():
         raise FileNotFoundError(f"no such config file: {path}")
     try:
-        return TrainConfig.from_dict(yaml.safe_load(path.read_text()))
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path} is not valid YAML: {error}") from error
+    try:
+        if isinstance(values, Mapping):
+            values = dict(values)
+            if "env" in values:
+                values["env"] = _with_scenario_file(values["env"], path.parent)
+            evaluation = values.get("evaluation")
+            if isinstance(evaluation, Mapping) and "env" in evaluation:
+                values["evaluation"] = {
+                    **evaluation,
+                    "env": _with_scenario_file(evaluation["env"], path.parent),
+                }
+        return TrainConfig.from_dict(values)
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
+
+
+def _with_scenario_file(env: Any, folder: Path) -> Any:
+    """``env`` with a ``scenario`` that names a YAML file replaced by the file's mapping.
+
+    The saved run then does not depend on the file. A relative path starts from ``folder``.
+    """
+    if isinstance(env, Mapping) and isinstance(env.get("scenario"), str):
+        return {**env, "scenario": scenario_spec(env["scenario"], relative_to=folder)}
+    return env
 
 
 #: The metrics of :mod:`mecanum_gym.metrics` that the periodic evaluation logs (means over episodes).
@@ -347,6 +377,39 @@ def check_output(out: str | Path, resume: str | Path | None) -> None:
         raise FileNotFoundError(f"no such checkpoint: {resume}")
 
 
+def prepare_run(
+    config: TrainConfig, out: str | Path, resume: str | Path | None = None
+) -> BaseAlgorithm | None:
+    """Check everything a run needs, then create ``out``; the checkpoint's model when resuming.
+
+    Nothing is created when a check fails: the base controller is built on the training env, the
+    checkpoint is loaded, and ``out`` is checked to be a writable directory.
+
+    :raises FileNotFoundError: the checkpoint does not exist.
+    :raises ValueError: see :func:`check_output`, a training env that cannot be built, a checkpoint
+        that cannot be loaded, of another algorithm or already at ``config.timesteps`` or beyond,
+        or an ``out`` that cannot be created or written.
+    """
+    check_output(out, resume)
+    make_env(config.env, config.residual).close()
+    model: BaseAlgorithm | None = None
+    if resume is not None:
+        cls = algorithm_class(config.algorithm)
+        try:
+            model = cls.load(resume, device="cpu", tensorboard_log=str(Path(out) / "tb"))
+        except Exception as error:  # SB3 and torch raise many kinds on a damaged file
+            raise ValueError(
+                f"cannot load checkpoint {resume} as a {config.algorithm} model: {error}"
+            ) from error
+        if model.num_timesteps >= config.timesteps:
+            raise ValueError(
+                f"checkpoint {resume} is at {model.num_timesteps} steps, "
+                f"not below timesteps={config.timesteps}"
+            )
+    prepare_output(out)
+    return model
+
+
 def train(
     config: TrainConfig, out: str | Path, *, resume: str | Path | None = None, progress_bar: bool = True
 ) -> BaseAlgorithm:
@@ -354,28 +417,25 @@ def train(
 
     :param resume: a checkpoint zip; training continues its step count up to ``config.timesteps``.
     :raises FileNotFoundError: the checkpoint does not exist.
-    :raises ValueError: see :func:`check_output`, or the checkpoint is already at
-        ``config.timesteps`` or beyond.
+    :raises ValueError: see :func:`prepare_run`.
     """
-    check_output(out, resume)
+    return _learn(config, Path(out), prepare_run(config, out, resume), resume, progress_bar)
+
+
+def _learn(
+    config: TrainConfig,
+    out: Path,
+    model: BaseAlgorithm | None,
+    resume: str | Path | None,
+    progress_bar: bool,
+) -> BaseAlgorithm:
+    """Train the run prepared by :func:`prepare_run` (``model``: the loaded checkpoint, or None)."""
     torch.set_num_threads(1)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    cls = algorithm_class(config.algorithm)
-    model: BaseAlgorithm | None = None
-    if resume is not None:
-        resume = Path(resume)
-        model = cls.load(resume, device="cpu", tensorboard_log=str(out / "tb"))
-        if model.num_timesteps >= config.timesteps:
-            raise ValueError(
-                f"checkpoint {resume} is at {model.num_timesteps} steps, "
-                f"not below timesteps={config.timesteps}"
-            )
     # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
     env_seed = config.seed + (0 if model is None else model.num_timesteps)
     venv = make_vec_env(lambda: make_env(config.env, config.residual), n_envs=config.n_envs, seed=env_seed)
     if config.normalize:
-        stats = None if resume is None else _companion(resume, "vecnormalize")
+        stats = None if resume is None else _companion(Path(resume), "vecnormalize")
         venv = (
             VecNormalize.load(str(stats), venv)
             if stats is not None
@@ -388,7 +448,7 @@ def train(
         )  # fmt: skip
     else:
         model.set_env(venv)
-        buffer = _companion(resume, "replay_buffer")  # type: ignore[arg-type]
+        buffer = _companion(Path(resume), "replay_buffer")  # type: ignore[arg-type]
         if buffer is not None and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(buffer)
     callbacks = [
@@ -413,7 +473,7 @@ def train(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The ``mecanum-train`` command."""
+    """Run ``mecanum-train``; 0 on success, 2 on bad input (the message on stderr)."""
     parser = argparse.ArgumentParser(prog="mecanum-train", description=__doc__.split("\n")[0])
     parser.add_argument("--config", required=True, help="YAML config, e.g. train/configs/residual_sac.yaml")
     parser.add_argument("--timesteps", type=int, help="total env steps (replaces the config's)")
@@ -425,10 +485,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = load_config(args.config).with_overrides(timesteps=args.timesteps, seed=args.seed)
         out = Path(args.out) if args.out else Path("runs") / f"{config.name}_s{config.seed}"
-        check_output(out, args.resume)
+        model = prepare_run(config, out, args.resume)
     except (FileNotFoundError, ValueError) as error:
-        parser.error(str(error))
-    train(config, out, resume=args.resume, progress_bar=not args.no_progress_bar)
+        return fail(parser.prog, error)
+    _learn(config, out, model, args.resume, not args.no_progress_bar)
     print(f"saved {out / 'final_model.zip'} and {out / 'best_model.zip'}")
     return 0
 

@@ -1,0 +1,147 @@
+"""What the three command lines share: the ``--out`` checks, scenario files and the one-line error."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from train import cli
+from train.evaluate import main as evaluate_main
+from train.paper import main as paper_main
+from train.train import main as train_main
+
+CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
+
+COMMANDS: dict[str, tuple[Callable[[list[str]], int], list[str]]] = {
+    "mecanum-eval": (evaluate_main, ["--policy", "pid", "--seeds", "0", "--duration", "0.2"]),
+    "mecanum-paper": (paper_main, ["--duration", "0.2"]),
+    "mecanum-train": (train_main, ["--config", str(CONFIGS / "sac.yaml"), "--no-progress-bar"]),
+}
+
+
+def read_only_folder(path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A folder files cannot be created in: by its mode, or, for root (whom modes do not stop), by
+    making the creation of a file in it fail as the OS does for a read-only folder."""
+    path.mkdir()
+    path.chmod(0o555)
+    try:
+        with tempfile.TemporaryFile(dir=path):
+            writable = True
+    except OSError:
+        writable = False
+    if writable:
+        create = tempfile.TemporaryFile
+
+        def refuse(*args: object, dir: str | None = None, **kwargs: object) -> object:
+            if dir is not None and Path(dir).resolve() == path.resolve():
+                raise PermissionError(13, "Permission denied", dir)
+            return create(*args, dir=dir, **kwargs)  # type: ignore[call-overload]
+
+        monkeypatch.setattr(tempfile, "TemporaryFile", refuse)
+    return path
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+@pytest.mark.parametrize("case", ["existing file", "below a file", "read-only folder"])
+def test_an_unusable_out_is_one_error_line_and_exit_2(
+    command: str,
+    case: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    main, args = COMMANDS[command]
+    if case == "existing file":
+        out = tmp_path / "results"
+        out.write_text("not a folder")
+    elif case == "below a file":
+        (tmp_path / "file").write_text("")
+        out = tmp_path / "file" / "results"
+    else:
+        out = read_only_folder(tmp_path / "locked", monkeypatch)
+    try:
+        assert main([*args, "--out", str(out)]) == 2
+    finally:
+        if case == "read-only folder":
+            (tmp_path / "locked").chmod(0o755)
+    error = capsys.readouterr().err
+    assert error.startswith(f"{command}: error: --out {out} ")
+    assert error.count("\n") == 1
+    assert list(out.iterdir()) == [] if case == "read-only folder" else not out.is_dir()
+
+
+def test_prepare_output_creates_the_folder_and_its_parents(tmp_path: Path) -> None:
+    out = cli.prepare_output(tmp_path / "a" / "b")
+    assert out.is_dir() and not list(out.iterdir())
+    assert cli.prepare_output(out) == out  # an existing folder is fine
+
+
+def test_fail_prints_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.fail("prog", ValueError("first\nsecond")) == cli.ERROR_STATUS == 2
+    assert capsys.readouterr().err == "prog: error: first second\n"
+
+
+def test_a_scenario_file_is_validated_like_keyword_arguments(tmp_path: Path) -> None:
+    good = tmp_path / "good.yaml"
+    good.write_text(
+        "base: paper\ntorque_limit: 50\ndisturbances: [{name: step, amplitude: 2.0, start: 1.0}]\n"
+    )
+    assert cli.scenario_spec(str(good)) == {
+        "base": "paper",
+        "torque_limit": 50,
+        "disturbances": [{"name": "step", "amplitude": 2.0, "start": 1.0}],
+    }
+    assert cli.scenario_spec("randomized") == "randomized"
+    for text, message in [
+        ("base: paper\ntorque_limt: 50\n", "torque_limt"),
+        ("base: moon\n", "unknown scenario 'moon'"),
+        ("disturbances: [{name: sine, amplitud: 1}]\n", "amplitud"),
+        ("[1, 2]\n", "must hold a mapping"),
+        ("base: [paper\n", "not valid YAML"),
+        ("!!python/object:os.system {}\n", "not valid YAML"),
+    ]:
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            cli.scenario_spec(str(bad))
+    with pytest.raises(ValueError, match="no such scenario file"):
+        cli.scenario_spec(str(tmp_path / "missing.yml"))
+    with pytest.raises(ValueError, match="neither a preset"):
+        cli.scenario_spec("moon")
+
+
+def test_mecanum_eval_runs_a_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = tmp_path / "weak_motors.yaml"
+    scenario.write_text("base: nominal\ntorque_limit: 5.0\nduration: 1.0\n")
+    out = tmp_path / "eval"
+    args = ["--policy", "pid", "--scenario", "nominal", str(scenario), "--seeds", "0", "--out", str(out)]
+    assert evaluate_main([*args, "--duration", "1.0"]) == 0
+    table = capsys.readouterr().out
+    assert f"| pid | {scenario} | 1 |" in table
+    rows = (out / "episodes.csv").read_text().splitlines()
+    peaks = {row.split(",")[1]: row for row in rows[1:]}
+    header = rows[0].split(",")
+    peak = header.index("peak_torque")
+    assert float(peaks[str(scenario)].split(",")[peak]) <= 5.0 < float(peaks["nominal"].split(",")[peak])
+
+
+def test_mecanum_paper_takes_a_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text("base: paper\ntorque_limit: -1\n")
+    out = tmp_path / "paper"
+    assert paper_main(["--scenario", str(scenario), "--out", str(out)]) == 2
+    assert "torque_limit" in capsys.readouterr().err and not out.exists()
+    assert paper_main(["--scenario", "paper", "nominal", "--out", str(out)]) == 2
+    assert "one --scenario" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(os.name != "posix", reason="modes are POSIX")
+def test_read_only_folder_helper_really_refuses(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = read_only_folder(tmp_path / "locked", monkeypatch)
+    with pytest.raises(ValueError, match="cannot be created or written"):
+        cli.prepare_output(folder)
+    folder.chmod(0o755)
