@@ -28,6 +28,7 @@ import math
 import numba
 import numpy as np
 
+from mecanum_gym.jit import njit
 from mecanum_gym.observation import FLOAT32_MAX, WHEEL_SPEED_SCALE
 
 # Trajectory rows: [kind, heading0, heading_rate, p0, p1, ...].
@@ -72,7 +73,7 @@ _CHANNEL_SENSOR = 1000
 #: Rows of the scratch array the kernel functions share (no allocation per robot and step).
 WORK_ROWS = 10
 
-_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+_jit = njit(fastmath=False, nogil=True)
 
 
 @_jit
@@ -505,7 +506,7 @@ PARALLEL_MIN_ROWS = 2048
 _CHUNK = 1024
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
+@njit(parallel=True, nogil=True)
 def step_batch_parallel(
     active: np.ndarray,
     action: np.ndarray,
