@@ -19,6 +19,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecEnv
 
+from mecanum_gym.specs import check_fields, check_real
+
 __all__ = ["ALGORITHMS", "algorithm_class", "check_hyperparameters", "make_model", "zero_last_layer"]
 
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ppo": PPO}
@@ -48,25 +50,16 @@ def check_hyperparameters(name: str, hyperparameters: Mapping[str, Any]) -> None
     """
     cls = algorithm_class(name)
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self"} - _RESERVED
-    unknown = set(hyperparameters) - accepted
-    if unknown:
-        raise ValueError(f"unknown {name} hyperparameter(s) {sorted(unknown)}; known: {sorted(accepted)}")
+    check_fields(accepted, hyperparameters, name, noun="hyperparameter")
     noise = hyperparameters.get("action_noise")
-    if noise is not None and (
-        isinstance(noise, bool)
-        or not isinstance(noise, (int, float))
-        or not noise > 0
-        or noise == float("inf")
-    ):
-        raise ValueError(f"action_noise must be a finite standard deviation > 0, got {noise!r}")
+    if noise is not None and check_real(noise, "action_noise") <= 0.0:
+        raise ValueError(f"action_noise must be a standard deviation > 0, got {noise!r}")
     policy_kwargs = hyperparameters.get("policy_kwargs", {})
     if not isinstance(policy_kwargs, Mapping):
         raise ValueError(f"policy_kwargs must be a mapping, got {policy_kwargs!r}")
     policy_class = cls.policy_aliases["MlpPolicy"]
-    accepted = set(inspect.signature(policy_class.__init__).parameters) - _SET_BY_SB3
-    unknown = set(policy_kwargs) - accepted
-    if unknown:
-        raise ValueError(f"unknown {name} policy_kwargs {sorted(unknown)}; known: {sorted(accepted)}")
+    policy_arguments = set(inspect.signature(policy_class.__init__).parameters) - _SET_BY_SB3
+    check_fields(policy_arguments, policy_kwargs, f"{name} policy_kwargs", noun="key")
 
 
 def zero_last_layer(model: BaseAlgorithm) -> None:

@@ -19,6 +19,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from mecanum_gym.evaluation import Policy
+from mecanum_gym.specs import check_real
 
 __all__ = [
     "DEFAULT_SCALE",
@@ -84,10 +85,8 @@ def check_scale(scale: float) -> float:
 
     :raises ValueError: not a finite number > 0.
     """
-    if isinstance(scale, bool) or not isinstance(scale, (int, float, np.integer, np.floating)):
-        raise ValueError(f"residual scale must be a number, got {scale!r}")
-    if not np.isfinite(scale) or scale <= 0.0:
-        raise ValueError(f"residual scale must be a finite number > 0, got {scale!r}")
+    if check_real(scale, "residual scale") <= 0.0:
+        raise ValueError(f"residual scale must be > 0, got {scale!r}")
     return float(scale)
 
 

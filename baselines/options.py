@@ -9,12 +9,13 @@ or a vector of the law's size; the effective value is a tuple of floats of full 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from mecanum_gym.specs import check_fields, check_real
 
 __all__ = [
     "Option",
@@ -43,12 +44,7 @@ class Option:
 
 
 def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"option {name!r} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"option {name!r} must be finite, got {value!r}")
-    return value
+    return check_real(value, f"option {name!r}")
 
 
 def _signed(name: str, value: float, positive: bool) -> float:
@@ -146,9 +142,5 @@ def resolve_options(
     :param given: the user's values.
     :raises ValueError: an unknown option (the message lists the known ones) or a bad value.
     """
-    unknown = sorted(set(given) - set(declared))
-    if unknown:
-        raise ValueError(
-            f"unknown option(s) {unknown} for controller {controller!r}; known: {sorted(declared)}"
-        )
+    check_fields(declared, given, controller, noun="option")
     return {name: option.check(name, given.get(name, option.default)) for name, option in declared.items()}

@@ -10,7 +10,6 @@ size changes and clears the rows where ``episode_start`` is true, so that SB3's
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from baselines.batch import BatchMemory
 from baselines.options import Option, flag, resolve_options
 from mecanum_gym.observation import OBS_SIZE, DecodedObservation, decode
 from mecanum_gym.robot import RobotParams
+from mecanum_gym.specs import check_real
 
 __all__ = ["ANTI_WINDUP_OPTION", "ControlContext", "ScriptedPolicy", "control_context"]
 
@@ -76,12 +76,10 @@ def control_context(env: Any) -> ControlContext:
         raise ValueError(f"env.nominal_robot must be a RobotParams, got {type(robot).__name__}")
     values = {}
     for name in ("control_period", "torque_limit"):
-        value = getattr(base, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ValueError(f"env.{name} must be a number, got {value!r}")
-        if not (math.isfinite(value) and value > 0.0):
-            raise ValueError(f"env.{name} must be a finite number > 0, got {value!r}")
-        values[name] = float(value)
+        value = check_real(getattr(base, name), f"env.{name}")
+        if value <= 0.0:
+            raise ValueError(f"env.{name} must be > 0, got {value!r}")
+        values[name] = value
     for which in {id(env): env, id(base): base}.values():
         shape = _observation_shape(which)
         if shape != (OBS_SIZE,) and not (

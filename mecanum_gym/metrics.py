@@ -53,6 +53,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mecanum_gym.specs import check_real
+
 __all__ = [
     "DEFAULT_SETTLE_TIME",
     "MAIN_METRICS",
@@ -114,7 +116,7 @@ METRICS: dict[str, Metric] = {
     "settled_rmse": Metric("m", "RMS position error after the settle time"),
     "control_energy": Metric("N^2 m^2 s", "integral of the squared torque norm"),
     "peak_torque": Metric("N m", "largest absolute wheel torque"),
-    "saturation_fraction": Metric("1", "fraction of steps with a clipped action"),
+    "saturation_fraction": Metric("1", "fraction of steps with a clipped action or a torque at the limit"),
     "chattering": Metric("N m", "mean absolute torque change between steps"),
     "terminated": Metric("1", "1 if the episode ended early"),
     "duration": Metric("s", "time of the last record", higher_is_worse=False),
@@ -162,10 +164,8 @@ def inferred_disturbance_window(time: ArrayLike, disturbance: ArrayLike) -> tupl
 def _check_options(
     settle_time: float, disturbance_window: tuple[float, float] | None, torque_limit: float | None
 ) -> None:
-    if isinstance(settle_time, bool) or not isinstance(settle_time, (int, float, np.integer, np.floating)):
-        raise ValueError(f"settle_time must be a number of seconds, got {settle_time!r}")
-    if not (0.0 <= settle_time < math.inf):
-        raise ValueError(f"settle_time must be finite and >= 0, got {settle_time!r}")
+    if check_real(settle_time, "settle_time") < 0.0:
+        raise ValueError(f"settle_time must be >= 0, got {settle_time!r}")
     if disturbance_window is not None:
         window = np.asarray(disturbance_window, dtype=np.float64)
         if window.shape != (2,) or not np.all(np.isfinite(window)) or window[0] > window[1]:
@@ -173,12 +173,8 @@ def _check_options(
                 "disturbance_window must be (start, end) seconds with start <= end, "
                 f"got {disturbance_window!r}"
             )
-    if torque_limit is not None and not (
-        isinstance(torque_limit, (int, float, np.integer, np.floating))
-        and not isinstance(torque_limit, bool)
-        and 0.0 < torque_limit < math.inf
-    ):
-        raise ValueError(f"torque_limit must be a finite number > 0 or None, got {torque_limit!r}")
+    if torque_limit is not None and check_real(torque_limit, "torque_limit") <= 0.0:
+        raise ValueError(f"torque_limit must be > 0 or None, got {torque_limit!r}")
 
 
 def _safe_ratio(num: NDArray[np.float64], den: NDArray[np.float64]) -> NDArray[np.float64]:

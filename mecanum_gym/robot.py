@@ -1,6 +1,6 @@
 """The four-Mecanum-wheel robot: parameters, kinematics and the inertia matrix.
 
-Conventions (eqs. (5)-(7) of the paper, see ``shared/paper/NOTES.md``):
+Conventions (eqs. (5)-(7) of the paper):
 
 - pose ``p = (x, y, phi)`` in the world frame, body velocity ``v = (vx, vy, w)`` in the robot frame,
   wheel speeds ``qdot = (w1, w2, w3, w4)``;
@@ -16,11 +16,12 @@ uses the one consistent with the kinematics.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from mecanum_gym.specs import check_fields, check_real
 
 __all__ = [
     "RobotParams",
@@ -55,12 +56,8 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         for field in fields(self):
-            value = getattr(self, field.name)
-            if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
-                raise ValueError(f"RobotParams.{field.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"RobotParams.{field.name} must be finite, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
+            value = check_real(getattr(self, field.name), f"RobotParams.{field.name}")
+            object.__setattr__(self, field.name, value)
             if field.name == "friction":
                 if value < 0.0:
                     raise ValueError(f"RobotParams.friction must be >= 0, got {value!r}")
@@ -74,12 +71,9 @@ class RobotParams:
 
     def replace(self, **changes: float) -> RobotParams:
         """Return a copy with some fields changed (validated again)."""
-        unknown = set(changes) - {f.name for f in fields(self)}
-        if unknown:
-            raise ValueError(
-                f"unknown robot parameter(s) {sorted(unknown)}; known: {[f.name for f in fields(self)]}"
-            )
-        return RobotParams(**{**asdict(self), **changes})
+        return RobotParams(
+            **{**asdict(self), **check_fields(RobotParams, changes, "robot", noun="parameter")}
+        )
 
     def to_dict(self) -> dict[str, float]:
         """The parameters as a plain dict (for YAML, JSON and ``info``)."""

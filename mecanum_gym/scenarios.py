@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
 from mecanum_gym.robot import RobotParams
-from mecanum_gym.specs import check_fields, check_value, to_spec
+from mecanum_gym.specs import check_fields, check_real, check_value, to_spec
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
 
@@ -93,13 +93,10 @@ class EpisodeDraw:
 def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
         raise ValueError(f"{where} must be three numbers (x, y, phi), got {value!r}")
-    out = tuple(
-        check_value(v, f"{where}[{i}]", signed=not nonnegative, allow_range=False)
-        for i, v in enumerate(value)
-    )
-    if not all(math.isfinite(v) for v in out):  # type: ignore[arg-type]
-        raise ValueError(f"{where} must be finite, got {value!r}")
-    return out  # type: ignore[return-value]
+    x, y, phi = (check_real(v, f"{where}[{i}]") for i, v in enumerate(value))
+    if nonnegative and min(x, y, phi) < 0.0:
+        raise ValueError(f"{where} must be >= 0, got {value!r}")
+    return x, y, phi
 
 
 @dataclass(frozen=True)
@@ -164,11 +161,7 @@ class Scenario:
 
         :raises ValueError: unknown field.
         """
-        known = {f.name for f in fields(self)}
-        unknown = set(overrides) - known
-        if unknown:
-            raise ValueError(f"unknown scenario field(s) {sorted(unknown)}; known: {sorted(known)}")
-        return replace(self, **overrides)
+        return replace(self, **check_fields(Scenario, overrides, "scenario"))
 
     def draw(self, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> EpisodeDraw:
         """Draw one episode.

@@ -7,7 +7,6 @@ every physical computation here.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -19,6 +18,7 @@ from mecanum_gym import kernel
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
+from mecanum_gym.specs import check_real
 
 __all__ = ["RK4_STABILITY_LIMIT", "TERMINATION_REASONS", "BatchSimulator", "SimulationConfig"]
 
@@ -61,11 +61,7 @@ class SimulationConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise ValueError(f"{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {value!r}")
+            check_real(getattr(self, f.name), f.name)
         if isinstance(self.physics_substeps, float) and not self.physics_substeps.is_integer():
             raise ValueError(f"physics_substeps must be a whole number, got {self.physics_substeps!r}")
         object.__setattr__(self, "physics_substeps", int(self.physics_substeps))

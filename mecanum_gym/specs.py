@@ -8,13 +8,13 @@ env's ``np_random``, in field order.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import fields
+from collections.abc import Iterable, Mapping
+from dataclasses import fields, is_dataclass
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-__all__ = ["Named", "Range", "build", "check_fields", "check_value", "draw", "to_spec"]
+__all__ = ["Named", "Range", "build", "check_fields", "check_real", "check_value", "draw", "to_spec"]
 
 Range = tuple[float, float]
 """A ``(low, high)`` pair drawn uniformly at each reset."""
@@ -43,6 +43,21 @@ class Named:
             object.__setattr__(self, field.name, value)
 
 
+def check_real(value: Any, where: str, *, finite: bool = True) -> float:
+    """``value`` as a float, after checking that it is a real number and not a bool.
+
+    :param where: the value's name, for the messages.
+    :param finite: refuse infinities too (NaN is always refused).
+    :raises ValueError: naming ``where``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{where} must be a real number, got {value!r}")
+    value = float(value)
+    if math.isnan(value) or (finite and math.isinf(value)):
+        raise ValueError(f"{where} must be {'finite' if finite else 'a number, not NaN'}, got {value!r}")
+    return value
+
+
 def check_value(value: Any, where: str, *, signed: bool = False, allow_range: bool = True) -> float | Range:
     """Validate a number or a ``[low, high]`` range and return it as a float or a float pair."""
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -54,29 +69,28 @@ def check_value(value: Any, where: str, *, signed: bool = False, allow_range: bo
         if low > high:  # type: ignore[operator]
             raise ValueError(f"{where} range has low > high: {value!r}")
         return (low, high)  # type: ignore[return-value]
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{where} must be a number, got {value!r}")
-    value = float(value)
-    if math.isnan(value):
-        raise ValueError(f"{where} must not be NaN")
+    value = check_real(value, where, finite=False)
     if not signed and value < 0.0:
         raise ValueError(f"{where} must be >= 0, got {value!r}")
     return value
 
 
-def check_fields(cls: type, values: Any, where: str, *, noun: str = "field") -> dict[str, Any]:
-    """``values`` as a dict, after checking that it is a mapping of fields of the dataclass ``cls``.
+def check_fields(
+    known: type | Iterable[str], values: Any, where: str, *, noun: str = "field"
+) -> dict[str, Any]:
+    """``values`` as a dict, after checking that it is a mapping whose keys are all ``known``.
 
+    :param known: a dataclass (its fields are known) or the known names.
     :param where: what ``values`` describes, for the messages ("uncertainty", "config").
     :param noun: what an entry is called in the messages.
     :raises ValueError: not a mapping, or an unknown entry (the message lists the known ones).
     """
     if not isinstance(values, Mapping):
         raise ValueError(f"{where} must be a mapping, got {values!r}")
-    known = {f.name for f in fields(cls)}
-    unknown = set(values) - known
+    names = {f.name for f in fields(known)} if is_dataclass(known) else set(known)  # type: ignore[arg-type]
+    unknown = set(values) - names
     if unknown:
-        raise ValueError(f"unknown {where} {noun}(s) {sorted(unknown)}; known: {sorted(known)}")
+        raise ValueError(f"unknown {where} {noun}(s) {sorted(unknown)}; known: {sorted(names)}")
     return dict(values)
 
 
@@ -106,11 +120,7 @@ def build(spec: Any, registry: Mapping[str, type[T]], what: str) -> T:
     if name not in registry:
         raise ValueError(f"unknown {what} {name!r}; known: {sorted(registry)}")
     cls = registry[name]
-    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-    unknown = set(values) - known
-    if unknown:
-        raise ValueError(f"unknown field(s) {sorted(unknown)} for {what} {name!r}; known: {sorted(known)}")
-    return cls(**values)
+    return cls(**check_fields(cls, values, f"{what} {name!r}"))
 
 
 def to_spec(obj: Named) -> dict[str, Any]:

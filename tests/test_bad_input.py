@@ -49,7 +49,7 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
     [
         ({"scenario": "moon"}, "unknown scenario 'moon'.*paper"),
         ({"trajectory": "spiral"}, "unknown trajectory 'spiral'.*circle"),
-        ({"trajectory": {"name": "circle", "radius_m": 2}}, r"unknown field.*radius_m"),
+        ({"trajectory": {"name": "circle", "radius_m": 2}}, r"unknown trajectory .circle. field.*radius_m"),
         ({"trajectory": {"name": "square", "side": 0.0}}, "square.side must be > 0"),
         ({"disturbances": "earthquake"}, "unknown disturbance 'earthquake'"),
         ({"disturbances": [{"name": "step", "wheels": [5]}]}, "wheels"),

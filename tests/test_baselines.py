@@ -62,7 +62,7 @@ def test_unknown_controller() -> None:
 
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_unknown_option_lists_the_known_ones(name: str, env: gym.Env) -> None:
-    with pytest.raises(ValueError, match=r"unknown option\(s\) \['gain'\].*known: \[.*'outer_kp'"):
+    with pytest.raises(ValueError, match=rf"unknown {name} option\(s\) \['gain'\].*known: \[.*'outer_kp'"):
         baselines.make(name, env, gain=1.0)
 
 
