@@ -18,9 +18,8 @@ estimates the unknown part on line, ``f_hat = W_hat^T h(z)`` (19)-(21), with the
   misses.
 - ``"full"``: the network learns all of ``f``, as eq. (18) is written. It starts from
   ``u = M0 (lambda1 s + lambda2 sgn(s))`` and has to learn the reference feed-forward and the
-  nominal friction too, which it does as an integral of ``s``: it stays close to the default
-  (``paper``, after 10 s: 0.040 mm against 0.025 mm) but is no longer exact on the exact model
-  (``nominal``: 8 micrometres against 0.1).
+  nominal friction too, which it does as an integral of ``s``, so it is no longer exact on the
+  exact model (``nominal``).
 
 The network input (23) is ``z = (e, edot, qdot, qddot)``: the wheel-angle error ``e = q_d - q``,
 the wheel-speed error ``edot = qdot_d - qdot``, the wheel speeds, and the wheel accelerations,
@@ -29,29 +28,20 @@ which are not measured: they are estimated by a filtered difference of the measu
 ``acceleration_input=False`` (then ``z`` has 12 entries). Each group of four is divided by its
 entry of ``input_scale`` before the basis.
 
-Not given by the paper, and chosen here (tuned on ``paper``, checked on ``heavy_payload``,
-``high_friction`` and ``randomized``; the sweep is in ``baselines/README.md``):
+Not given by the paper, and chosen here (the sweep and the reasons are in
+``baselines/README.md``):
 
 - ``nodes = 9`` Gaussians with centres on the diagonal of the scaled input space,
   ``c_j = c_j (1, ..., 1)`` with ``c_j`` evenly spaced on ``[-center_range, center_range]``
-  (``center_range = 1``), the usual arrangement of a many-input RBF adaptive controller, and a
-  common width ``b = width = 3`` in scaled units, wide enough that most nodes are active over the
-  typical range of the inputs;
-- ``input_scale = (1 rad, 5 rad/s, 20 rad/s, 50 rad/s^2)`` for ``(e, edot, qdot, qddot)``, the
-  orders of magnitude of the inputs on the paper's circle and in its start transient;
+  (``center_range = 1``), and a common width ``b = width = 3`` in scaled units;
+- ``input_scale = (1 rad, 5 rad/s, 20 rad/s, 50 rad/s^2)`` for ``(e, edot, qdot, qddot)``;
 - ``gamma = 50``. Where the basis varies little, ``dW_hat/dt = Gamma h s^T`` makes
-  ``f_hat = W_hat^T h`` an integral of ``s`` with gain ``k = Gamma ||h||^2`` (``||h||^2 = 5.1`` at
-  ``z = 0`` with these centres and widths): the law adds an integral action to the reaching law,
-  ``sdot = -lambda1 s - k int(s) dt + ...``, which is what lets it follow the paper's 1 rad/s
-  disturbance far better than the SMC. ``gamma = 50`` gives ``k = 257 1/s^2``, a damping of 0.47
-  with ``lambda1 = 15``; ``k = 1000`` still works, ``k = 1700`` already oscillates on
-  ``heavy_payload`` at the 10 ms control period, so the default keeps a margin of six;
-- ``sigma = 0.01``: sigma-modification on by default (the drift guard), leaking the weights at
-  ``gamma sigma = 0.5 1/s``; no norm bound (``weight_bound=None``). See :mod:`baselines.rbf` for
-  the bound that sigma guarantees; ``tests/test_baselines_control.py`` shows the weights drifting
-  lap after lap without it on the ``high_friction`` circle;
-- ``acceleration_input = True`` (the paper's input (23)) with ``acceleration_filter = 0.02 s``;
-  leaving the accelerations out changes the errors by a few percent either way.
+  ``f_hat = W_hat^T h`` an integral of ``s`` with gain ``k = Gamma ||h||^2``: the law adds an
+  integral action to the reaching law, ``sdot = -lambda1 s - k int(s) dt + ...``;
+- ``sigma = 0.01``: sigma-modification (a leak of the weights at ``gamma sigma``, the guard
+  against weight drift); no norm bound (``weight_bound=None``). See :mod:`baselines.rbf` for the
+  bound that sigma guarantees;
+- ``acceleration_input = True`` (the paper's input (23)) with ``acceleration_filter = 0.02 s``.
 
 With ``anti_windup`` (default on) the adaptation is held, like the integrators, on a row whose
 torque saturates: a saturated torque is not what the law asked for, and learning from its

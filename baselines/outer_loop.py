@@ -18,23 +18,16 @@ world-frame pose error ``e = p_d - p`` of the observation (``x_d - x``, ``y_d - 
 Default gains: ``Kp = 4 1/s`` and ``Ki = 4 1/s^2`` on ``x``, ``y`` and ``phi``: if the inner loop
 tracked exactly, the error would obey ``eddot + Kp edot + Ki e = 0``, a double pole at -2 1/s
 (critical damping, ``Ki = Kp^2 / 4``). They are shared by all three controllers, so that the
-comparison is of the inner loops alone. They were chosen on the ``paper`` scenario (the sweep is in
-``baselines/README.md``): a larger ``Kp`` shortens the start transient, with diminishing returns
-once the 30 N m torque limit governs its first 0.2 s, and the outer loop must stay a few times
-slower than the inner loops (the default PID's wheel-speed error decays at 6.4 1/s, the SMC's at
-10 and 15 1/s): -2 1/s is a factor 3 below the slower of them. The integral term is there for
-offsets that the inner loops cannot see, e.g. a wheel radius 3 % off the nominal one (as the
-``randomized`` scenario draws), which leaves a 3.6 mm lag on the ``nominal`` circle without it and
-0.9 mm with it (RMS after 10 s, SMC inner loop).
+comparison is of the inner loops alone. The integral term is there for offsets that the inner
+loops cannot see, such as a wheel radius off the nominal one. Why these values: the sweep in
+``baselines/README.md``.
 
 The integral is a forward-Euler sum, updated after the torque is computed, and conditional in two
 ways. It holds on rows whose torque saturated at that step when the policy's anti-windup is on.
 And it only takes the components of the error within ``outer_integral_band`` (2 cm, 2 cm,
 0.02 rad; "integral separation"): the proportional term alone brings a large error down, and the
-integral, which is there for small persistent offsets, is not charged by the approach. Without the
-band the ``paper`` scenario's 1 m start error charges it while the robot closes in, and the robot
-overshoots the circle by 8 cm a second after reaching it (RMS error over 2-10 s: 10 mm, against
-1 mm with the band). A band larger than any error turns the separation off.
+integral, which is there for small persistent offsets, is not charged by the approach. A band
+larger than any error turns the separation off.
 """
 
 from __future__ import annotations

@@ -12,18 +12,10 @@ SMC with a model-free PID, and a decentralised PID that knows nothing of the rob
 what that comparison means.
 
 Default gains: ``Kp = 2.5 N m s/rad``, ``Ki = 35 N m/rad``, ``Kd = 0``, the same on every wheel.
-A decentralised gain acts on all modes of the wheel dynamics at once. The fastest mode, the wheels
-turning against each other without moving the body (inertia ``Iw = 0.029 kg m^2``), bounds ``Kp``:
-the sampled loop needs ``Kp dt / Iw < 2``, and ``Kp = 2.5`` keeps it at 0.86 (1.08 for the lightest
-wheel of the ``randomized`` box), a margin of two. ``Ki`` then sets the damping of the body's
-translation (inertia ``m R^2 / 4 + Iw = 0.227 kg m^2``): ``M s^2 + (D + Kp) s + Ki`` has
-``zeta = 0.51`` and decays at 6.4 1/s with ``Ki = 35``. A larger ``Ki`` rejects the paper's
-disturbance better but is less damped (``Ki = 100``: ``zeta = 0.30``), degrades first on a heavier
-robot than the model (``heavy_payload``) and makes the loop oscillate from ``Ki`` of about 200 on
-(with ``Kp = 2.5``); the default asks for ``zeta >= 0.5``, which keeps ``Ki`` about five times
-below that edge, the margin the NNASMC's adaptation gain keeps too. ``baselines/README.md`` has the
-sweep, and the finding that a PID tuned near its edge beats the SMC at the paper's gains. A
-derivative term does not help (each mode is first order) and is left at 0.
+``Kp`` is bounded by the fastest mode of the wheel dynamics, the wheels turning against each other
+without moving the body: the sampled loop needs ``Kp dt / Iw < 2``. ``Ki`` sets the damping of
+the body's translation, ``M s^2 + (D + Kp) s + Ki``. The reasons for these values and the sweep
+behind them are in ``baselines/README.md``.
 
 The integral is a forward-Euler sum held on a saturated row with ``anti_windup`` (default on).
 """
@@ -49,7 +41,8 @@ __all__ = ["PIDPolicy"]
 class PIDPolicy(ScriptedPolicy):
     """Wheel-speed PID under the shared kinematic outer loop.
 
-    Options (besides the outer loop's ``outer_kp``, ``outer_ki``):
+    Options (besides the outer loop's ``outer_kp``, ``outer_ki``, ``outer_integral_band``, see
+    :mod:`baselines.outer_loop`):
 
     - ``kp`` (2.5, > 0), ``ki`` (35, >= 0), ``kd`` (0, >= 0): one number or four;
     - ``derivative_filter``: the time constant of the filtered difference, s (0.02);

@@ -1,9 +1,10 @@
 """Sliding-mode control of the wheel speeds, eqs. (12)-(17) of the paper.
 
 The inner loop makes the wheel speeds ``qdot`` follow the outer loop's reference ``qdot_d``
-(:mod:`baselines.outer_loop`). Following ``shared/paper/NOTES.md``, the sliding variable is built
-on the wheel-angle error ``e = q_d - q``, the integral of the wheel-speed error, kept in the
-controller's memory (the wheel angles are not measured):
+(:mod:`baselines.outer_loop`). The paper's sliding surface does not match its own law (17); the
+consistent reading, used here, builds the sliding variable on the wheel-angle error
+``e = q_d - q``, the integral of the wheel-speed error, kept in the controller's memory (the wheel
+angles are not measured):
 
     s = (qdot_d - qdot) + Lambda (q_d - q),
 
@@ -53,7 +54,8 @@ SLIDING_MODE_OPTIONS: dict[str, Option] = {
 class SMCPolicy(ScriptedPolicy):
     """The paper's sliding-mode controller (17) under the shared kinematic outer loop.
 
-    Options (besides the outer loop's ``outer_kp``, ``outer_ki``):
+    Options (besides the outer loop's ``outer_kp``, ``outer_ki``, ``outer_integral_band``, see
+    :mod:`baselines.outer_loop`):
 
     - ``lambda1`` (15), ``lambda2`` (10, may be 0), ``Lambda`` (10): the gains of eq. (17),
       one number or four.
