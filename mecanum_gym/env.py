@@ -57,8 +57,9 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | 13  | wheel speed 3 times 0.05              | -f32max      | f32max      | rad/s   |
     | 14  | wheel speed 4 times 0.05              | -f32max      | f32max      | rad/s   |
 
-    ``f32max`` is the largest float32 (the conventional bound of an unbounded entry); every entry
-    is clipped to its bounds. The reference entries are those at the time of the observation;
+    ``f32max`` is the largest float32: a finite bound, so that every entry, clipped to its bounds,
+    is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the bound
+    ``inf`` instead). The reference entries are those at the time of the observation;
     sensor noise, if the scenario has any, is on the measured pose and wheel speeds.
     ``mecanum_gym.observation.decode`` returns the entries in physical units.
 
@@ -71,8 +72,9 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
 
     ## Starting State
 
-    At rest at the reference pose at ``t = 0`` plus the scenario's ``initial_offset`` (``paper``:
-    ``(0, 1, 0)``, 1 m from the circle) plus a uniform draw in ``+-initial_offset_range``. The
+    At rest at the reference pose at ``t = 0`` plus the scenario's ``initial_offset`` plus a
+    uniform draw in ``+-initial_offset_range`` (``paper``: the offset ``(0, -1, 0)`` from the
+    reference ``(0, 2, 0)``, so the robot starts at ``(0, 1, 0)``, 1 m inside the circle). The
     true robot, the trajectory's and the disturbances' random parts are drawn at each reset from
     ``np_random``. ``reset(options=...)`` accepts ``initial_pose`` (x, y, phi) and ``robot`` (a
     mapping of true parameter values, e.g. ``{"mass": 130}``) to override the draws.

@@ -23,8 +23,9 @@ idx  name            meaning                                     unit    bounds
 14   ``wheel_4``     measured wheel speed 4 times ``0.05``       rad/s   f32max
 ===  ==============  ==========================================  ======  =====================
 
-``f32max`` is the largest float32, the conventional bound of an unbounded entry; the kernel
-clips every entry to its bounds. The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE`
+``f32max`` is the largest float32: a finite bound, so that every entry, which the kernel clips to
+its bounds, is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the
+bound ``inf`` instead). The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE`
 (20 rad/s, 1.8 m/s of rolling, becomes 1.0) so that every entry is of order one for a learning
 agent; :func:`decode` undoes it.
 """

@@ -162,10 +162,11 @@ class Line(Trajectory):
 class RandomCurve(Trajectory):
     """A smooth random curve: per axis, ``sum_k a_k (sin(w_k t + p_k) - sin(p_k))``.
 
-    At each reset the three amplitudes are drawn in ``[amplitude/6, amplitude/3]`` (so the curve
-    stays within ``amplitude`` of the centre), the angular frequencies in
-    ``[min_angular_speed, max_angular_speed]`` and the phases in ``[0, 2 pi)``. The speed is at most
-    ``amplitude * max_angular_speed``.
+    The curve starts at the centre. At each reset the three amplitudes are drawn in
+    ``[amplitude/6, amplitude/3]``; they sum to at most ``amplitude`` and each term moves by at
+    most twice its amplitude, so each coordinate stays within ``2 amplitude`` of the centre. The
+    angular frequencies are drawn in ``[min_angular_speed, max_angular_speed]`` and the phases in
+    ``[0, 2 pi)``. The speed is at most ``amplitude * max_angular_speed``.
     """
 
     name: ClassVar[str] = "random"

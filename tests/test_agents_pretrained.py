@@ -1,7 +1,8 @@
 from __future__ import annotations
 
+import fnmatch
 import json
-import subprocess
+import tomllib
 from pathlib import Path
 
 import gymnasium as gym
@@ -47,9 +48,13 @@ def test_mecanum_eval_scores_the_shipped_agent(tmp_path: Path) -> None:
     assert len(rows) == 1 + 2 * 2
 
 
-def test_the_shipped_agent_is_tracked_by_git() -> None:
-    root = PRETRAINED.parents[2]
-    vecnormalize = PRETRAINED.with_name("residual_ppo_vecnormalize.pkl")
-    for path in (PRETRAINED, PRETRAINED.with_suffix(".json"), vecnormalize):
-        ignored = subprocess.run(["git", "check-ignore", "-q", str(path)], cwd=root, check=False)
-        assert ignored.returncode == 1, f"{path} is ignored by git"
+def test_the_shipped_agent_is_package_data() -> None:
+    """The model, its description and the VecNormalize file it names are installed with ``agents``."""
+    project = tomllib.loads((PRETRAINED.parents[2] / "pyproject.toml").read_text())
+    patterns = project["tool"]["setuptools"]["package-data"]["agents"]
+    description = json.loads(PRETRAINED.with_suffix(".json").read_text())
+    files = [PRETRAINED, PRETRAINED.with_suffix(".json"), PRETRAINED.with_name(description["vecnormalize"])]
+    for path in files:
+        assert path.is_file(), path
+        relative = path.relative_to(PRETRAINED.parents[1]).as_posix()
+        assert any(fnmatch.fnmatch(relative, pattern) for pattern in patterns), relative

@@ -21,9 +21,12 @@ def test_analytic_velocity_and_acceleration_match_finite_differences(name: str) 
     row = trajectory.encode(np.random.default_rng(4))
     times = np.linspace(0.3, 40.0, 400)
     if name == "square":  # keep away from the corners, where the velocity jumps
-        period = 4 * 2.0 / 0.4
-        times = times[np.abs(((times * 0.4) % 2.0) - 1.0) < 0.9]
-        assert period == pytest.approx(20.0)
+        side, speed = trajectory.side, trajectory.speed
+        corners = side / speed * np.arange(1, 5)
+        _, before, _ = evaluate_row(row, corners - 1e-3)
+        _, after, _ = evaluate_row(row, corners + 1e-3)
+        np.testing.assert_allclose(np.linalg.norm(after[:, :2] - before[:, :2], axis=1), math.sqrt(2) * speed)
+        times = times[np.abs(((times * speed) % side) - side / 2) < 0.45 * side]
     h = 1e-5
     pose, vel, acc = evaluate_row(row, times)
     plus, vel_plus, _ = evaluate_row(row, times + h)
@@ -49,7 +52,7 @@ def test_square_visits_its_corners_at_constant_speed() -> None:
     np.testing.assert_allclose(np.hypot(vel[:, 0], vel[:, 1]), 0.5)
 
 
-def test_random_curves_start_at_the_centre_and_stay_within_their_amplitude() -> None:
+def test_random_curves_start_at_the_centre_and_stay_within_twice_their_amplitude() -> None:
     trajectory = make_trajectory({"name": "random", "amplitude": 1.5, "max_angular_speed": 0.4})
     times = np.linspace(0, 60, 2000)
     for seed in range(20):

@@ -43,6 +43,7 @@ def test_every_shipped_config_loads() -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.slow
 def test_smoke_training_gives_a_loadable_model(name: str, tmp_path: Path) -> None:
     model = train(quick(name), tmp_path, progress_bar=False)
     assert model.num_timesteps >= 300
@@ -72,6 +73,7 @@ def test_smoke_training_gives_a_loadable_model(name: str, tmp_path: Path) -> Non
     assert result.summary["position_rmse"]["mean"] == min(errors)
 
 
+@pytest.mark.slow
 def test_resumed_run_continues_the_step_count(tmp_path: Path) -> None:
     config = quick("residual_sac", timesteps=300)
     train(config, tmp_path, progress_bar=False)
@@ -85,12 +87,14 @@ def test_resumed_run_continues_the_step_count(tmp_path: Path) -> None:
     assert steps == [0, 150, 300, 300, 450]
 
 
+@pytest.mark.slow
 def test_resume_needs_steps_left(tmp_path: Path) -> None:
     train(quick("sac", timesteps=150), tmp_path, progress_bar=False)
     with pytest.raises(ValueError, match="not below timesteps=150"):
         train(quick("sac", timesteps=150), tmp_path, resume=tmp_path / "final_model.zip", progress_bar=False)
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_model(tmp_path: Path) -> None:
     params = []
     for run in ("a", "b"):
@@ -101,6 +105,7 @@ def test_same_seed_gives_the_same_model(tmp_path: Path) -> None:
         assert bool((params[0][key] == params[1][key]).all()), key
 
 
+@pytest.mark.slow
 def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "tiny.yaml"
     values = yaml.safe_load((CONFIGS / "sac.yaml").read_text())
