@@ -29,7 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym import kernel
+from mecanum_gym import layout
 from mecanum_gym.specs import Named, Range, build, draw
 
 __all__ = [
@@ -77,7 +77,7 @@ class Disturbance(Named):
 
     def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """The kernel row of this disturbance, drawing any ranges from ``rng``."""
-        row = np.zeros(kernel.DIST_COLS)
+        row = np.zeros(layout.DIST_COLS)
         row[0] = self.kind
         row[1:6] = self._row(rng)
         for wheel in self.wheels:  # type: ignore[attr-defined]
@@ -90,7 +90,7 @@ class Sine(Disturbance):
     """``amplitude * sin(angular_frequency * t + phase)`` for ``start <= t <= end``."""
 
     name: ClassVar[str] = "sine"
-    kind: ClassVar[int] = kernel.DIST_SINE
+    kind: ClassVar[int] = layout.DIST_SINE
     signed: ClassVar[frozenset[str]] = frozenset({"amplitude", "phase", "angular_frequency"})
     amplitude: Number = 2.0
     angular_frequency: Number = 1.0
@@ -105,7 +105,7 @@ class Step(Disturbance):
     """A constant ``amplitude`` for ``start <= t <= end``."""
 
     name: ClassVar[str] = "step"
-    kind: ClassVar[int] = kernel.DIST_RECT
+    kind: ClassVar[int] = layout.DIST_RECT
     signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
     amplitude: Number = 2.0
     start: Number = 10.0
@@ -120,7 +120,7 @@ class Impulse(Disturbance):
     """A rectangular pulse of ``amplitude`` during ``[time, time + duration]``."""
 
     name: ClassVar[str] = "impulse"
-    kind: ClassVar[int] = kernel.DIST_RECT
+    kind: ClassVar[int] = layout.DIST_RECT
     signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
     amplitude: Number = 20.0
     time: Number = 10.0
@@ -141,7 +141,7 @@ class SquareWave(Sine):
     """
 
     name: ClassVar[str] = "square_wave"
-    kind: ClassVar[int] = kernel.DIST_SQUARE_WAVE
+    kind: ClassVar[int] = layout.DIST_SQUARE_WAVE
     amplitude: Number = 1.0
 
 
@@ -150,7 +150,7 @@ class WhiteNoise(Disturbance):
     """Gaussian torque of standard deviation ``std``, held over each control period."""
 
     name: ClassVar[str] = "white_noise"
-    kind: ClassVar[int] = kernel.DIST_WHITE_NOISE
+    kind: ClassVar[int] = layout.DIST_WHITE_NOISE
     std: Number = 0.5
     start: Number = 0.0
     end: Number = math.inf
@@ -192,7 +192,7 @@ def encode_disturbances(disturbances: Sequence[Disturbance], rng: np.random.Gene
 
     An empty scenario gets one inert row.
     """
-    table = np.zeros((max(1, len(disturbances)), kernel.DIST_COLS))
+    table = np.zeros((max(1, len(disturbances)), layout.DIST_COLS))
     for k, disturbance in enumerate(disturbances):
         table[k] = disturbance.encode(rng)
     return table

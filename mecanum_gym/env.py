@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
@@ -16,10 +17,7 @@ from mecanum_gym.simulator import BatchSimulator, SimulationConfig
 
 __all__ = ["ControlInterface", "MecanumTrackEnv", "split_kwargs"]
 
-_CONFIG_KEYS = {
-    "control_period", "physics_substeps", "error_bound", "reward_position_scale",
-    "reward_heading_scale", "reward_effort_weight", "reward_rate_weight",
-}  # fmt: skip
+_CONFIG_KEYS = frozenset(f.name for f in fields(SimulationConfig))
 
 
 def split_kwargs(

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.env import ControlInterface
+from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, RECORD_FIELDS, aggregate_metrics, batch_metrics
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import Scenario
@@ -178,8 +179,7 @@ def _run(
     """Step every episode to its end; the padded records and the true robots."""
     n, size = env.num_envs, env.sim.max_steps + 1
     records: dict[str, NDArray[Any]] = {
-        key: np.zeros((n, size, *shape), dtype=bool if key == "saturated" else np.float64)
-        for key, shape in RECORD_FIELDS.items()
+        key: np.zeros((n, size, *shape), dtype=INFO_FIELDS[key].dtype) for key, shape in RECORD_FIELDS.items()
     }
     records["length"] = np.ones(n, dtype=np.int64)
     records["terminated"] = np.zeros(n, dtype=bool)

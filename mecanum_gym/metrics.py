@@ -53,6 +53,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mecanum_gym.info import INFO_FIELDS
+
 __all__ = [
     "DEFAULT_SETTLE_TIME",
     "MAIN_METRICS",
@@ -76,16 +78,9 @@ DEFAULT_SETTLE_TIME = 5.0
 TIME_TOLERANCE = 1e-9
 """s: record times this close to a window bound or the settle time count as inside."""
 
-RECORD_FIELDS: dict[str, tuple[int, ...]] = {
-    "time": (),
-    "pose": (3,),
-    "reference": (3,),
-    "wheel_speeds": (4,),
-    "torque": (4,),
-    "disturbance": (4,),
-    "saturated": (),
-}
-"""The ``info`` entries an :class:`EpisodeRecorder` keeps, with their shape per record."""
+RECORD_FIELDS: dict[str, tuple[int, ...]] = {key: field.shape for key, field in INFO_FIELDS.items()}
+"""The ``info`` entries an :class:`EpisodeRecorder` keeps, with their shape per record (all of
+:data:`mecanum_gym.info.INFO_FIELDS`)."""
 
 _METRIC_INPUTS = ("time", "pose", "reference", "torque", "disturbance", "saturated")
 
@@ -255,7 +250,7 @@ def _check_arrays(arrays: Mapping[str, Any], batched: bool) -> dict[str, NDArray
     for key in _METRIC_INPUTS:
         if key not in arrays:
             raise ValueError(f"episode records lack {key!r}; they need {list(_METRIC_INPUTS)}")
-        value = np.asarray(arrays[key], dtype=bool if key == "saturated" else np.float64)
+        value = np.asarray(arrays[key], dtype=INFO_FIELDS[key].dtype)
         shape = RECORD_FIELDS[key]
         if value.ndim != lead + len(shape) or value.shape[lead:] != shape:
             expected = ("B", "L", *map(str, shape)) if batched else ("L", *map(str, shape))
@@ -404,7 +399,7 @@ class EpisodeRecorder:
         if missing:
             raise ValueError(f"info lacks {missing}; is it a MecanumTrack-v0 info dict?")
         for key, values in self._values.items():
-            values.append(np.array(info[key], dtype=bool if key == "saturated" else np.float64))
+            values.append(np.array(info[key], dtype=INFO_FIELDS[key].dtype))
         self.terminated = "termination_reason" in info
         self.truncated = bool(truncated)
 

@@ -15,9 +15,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym import kernel
+from mecanum_gym import kernel, layout
+from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.observation import OBS_SIZE
-from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix
+from mecanum_gym.plant import encode_plant, friction_rate
+from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
 
 __all__ = ["RK4_STABILITY_LIMIT", "TERMINATION_REASONS", "BatchSimulator", "SimulationConfig"]
@@ -27,8 +29,8 @@ RK4_STABILITY_LIMIT = 2.785
 
 #: ``info["termination_reason"]`` for each terminating kernel status.
 TERMINATION_REASONS = {
-    kernel.STATUS_ERROR_BOUND: "error_bound",
-    kernel.STATUS_NON_FINITE: "non_finite_state",
+    layout.STATUS_ERROR_BOUND: "error_bound",
+    layout.STATUS_NON_FINITE: "non_finite_state",
 }
 
 
@@ -84,9 +86,13 @@ class SimulationConfig:
         return self.control_period / self.physics_substeps
 
 
-def friction_rate(robot: RobotParams) -> float:
-    """The fastest decay rate of the wheel dynamics, ``max eig(M^-1 D) = D / min eig(M)``, 1/s."""
-    return robot.friction / float(np.linalg.eigvalsh(inertia_matrix(robot))[0])
+def _check_kinds(draw: EpisodeDraw) -> None:
+    """Refuse rows of a kind the kernel cannot evaluate (it raises too, but not inside a parallel loop)."""
+    if int(draw.trajectory[0]) not in layout.TRAJ_KINDS:
+        raise ValueError(f"trajectory row of unknown kind {draw.trajectory[0]!r}; known: {layout.TRAJ_KINDS}")
+    for kind in draw.disturbances[:, 0]:
+        if int(kind) not in layout.DIST_KINDS:
+            raise ValueError(f"disturbance row of unknown kind {kind!r}; known: {layout.DIST_KINDS}")
 
 
 class BatchSimulator:
@@ -113,41 +119,52 @@ class BatchSimulator:
             )
         for robot in scenario.uncertainty.corners(scenario.robot):
             self._check_stable(robot)
-        self.cfg = np.zeros(kernel.CFG_SIZE)
-        self.cfg[kernel.CFG_DT] = config.control_period
-        self.cfg[kernel.CFG_SUBSTEPS] = config.physics_substeps
-        self.cfg[kernel.CFG_TORQUE_LIMIT] = scenario.torque_limit
-        self.cfg[kernel.CFG_ERROR_BOUND] = config.error_bound
-        self.cfg[kernel.CFG_POSITION_SCALE] = config.reward_position_scale
-        self.cfg[kernel.CFG_HEADING_SCALE] = config.reward_heading_scale
-        self.cfg[kernel.CFG_EFFORT_WEIGHT] = config.reward_effort_weight
-        self.cfg[kernel.CFG_RATE_WEIGHT] = config.reward_rate_weight
-        self.cfg[kernel.CFG_NOISE_POSITION] = scenario.sensor_noise.position
-        self.cfg[kernel.CFG_NOISE_HEADING] = scenario.sensor_noise.heading
-        self.cfg[kernel.CFG_NOISE_WHEEL] = scenario.sensor_noise.wheel_speed
+        config_row = np.zeros(layout.CFG_SIZE)
+        config_row[layout.CFG_DT] = config.control_period
+        config_row[layout.CFG_SUBSTEPS] = config.physics_substeps
+        config_row[layout.CFG_TORQUE_LIMIT] = scenario.torque_limit
+        config_row[layout.CFG_ERROR_BOUND] = config.error_bound
+        config_row[layout.CFG_POSITION_SCALE] = config.reward_position_scale
+        config_row[layout.CFG_HEADING_SCALE] = config.reward_heading_scale
+        config_row[layout.CFG_EFFORT_WEIGHT] = config.reward_effort_weight
+        config_row[layout.CFG_RATE_WEIGHT] = config.reward_rate_weight
+        config_row[layout.CFG_NOISE_POSITION] = scenario.sensor_noise.position
+        config_row[layout.CFG_NOISE_HEADING] = scenario.sensor_noise.heading
+        config_row[layout.CFG_NOISE_WHEEL] = scenario.sensor_noise.wheel_speed
         k = max(1, len(scenario.disturbances))
-        self.state = np.zeros((n, 7))
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.minv = np.zeros((n, 4, 4))
-        self.fkin = np.zeros((n, 3, 4))
-        self.friction = np.zeros(n)
-        self.traj = np.zeros((n, kernel.TRAJ_COLS))
-        self.dist = np.zeros((n, k, kernel.DIST_COLS))
-        self.keys = np.zeros(n, dtype=np.uint64)
-        self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
-        self.reward = np.zeros(n)
-        self.status = np.zeros(n, dtype=np.int64)
-        self.ref_pose = np.zeros((n, 3))
-        self.torque = np.zeros((n, 4))
-        self.mean_dist = np.zeros((n, 4))
-        self.saturated = np.zeros(n, dtype=bool)
+        self.batch = kernel.Batch(
+            config=config_row,
+            state=np.zeros((n, layout.STATE_SIZE)),
+            steps=np.zeros(n, dtype=np.int64),
+            plant=np.zeros((n, layout.PLANT_COLS)),
+            traj=np.zeros((n, layout.TRAJ_COLS)),
+            dist=np.zeros((n, k, layout.DIST_COLS)),
+            keys=np.zeros(n, dtype=np.uint64),
+            obs=np.zeros((n, OBS_SIZE), dtype=np.float32),
+            reward=np.zeros(n),
+            status=np.zeros(n, dtype=np.int64),
+            ref_pose=np.zeros((n, 3)),
+            torque=np.zeros((n, 4)),
+            mean_dist=np.zeros((n, 4)),
+            saturated=np.zeros(n, dtype=bool),
+        )
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
-        self._arrays = (
-            self.state, self.steps, self.minv, self.fkin, self.friction, self.traj, self.dist,
-            self.keys, self.cfg, self.obs, self.reward, self.status, self.ref_pose, self.torque,
-            self.mean_dist, self.saturated,
-        )  # fmt: skip
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """``(N, STATE_SIZE)`` true states (layout ``S_*`` of :mod:`mecanum_gym.layout`)."""
+        return self.batch.state
+
+    @property
+    def obs(self) -> NDArray[np.float32]:
+        """``(N, OBS_SIZE)`` observations of the last reset or step."""
+        return self.batch.obs
+
+    @property
+    def reward(self) -> NDArray[np.float64]:
+        """``(N,)`` rewards of the last step."""
+        return self.batch.reward
 
     def _check_stable(self, robot: RobotParams) -> None:
         rate = friction_rate(robot)
@@ -162,29 +179,26 @@ class BatchSimulator:
 
     def load(self, rows: Sequence[int], draws: Sequence[EpisodeDraw]) -> None:
         """Start new episodes on ``rows`` from ``draws`` (robot at rest at the drawn pose)."""
+        b = self.batch
         for i, draw in zip(rows, draws, strict=True):
-            if draw.disturbances.shape != self.dist.shape[1:]:
+            if draw.disturbances.shape != b.dist.shape[1:]:
                 raise ValueError("episode draw does not match the scenario's disturbance table")
+            _check_kinds(draw)
             self._check_stable(draw.robot)
             self.robots[i] = draw.robot
-            self.state[i, :4] = 0.0
-            self.state[i, 4:7] = draw.initial_pose
-            self.steps[i] = 0
-            self.minv[i] = np.linalg.inv(inertia_matrix(draw.robot))
-            self.fkin[i] = forward_kinematics_matrix(draw.robot)
-            self.friction[i] = draw.robot.friction
-            self.traj[i] = draw.trajectory
-            self.dist[i] = draw.disturbances
-            self.keys[i] = np.uint64(draw.noise_key)
-            self.reward[i] = 0.0
-            self.status[i] = kernel.STATUS_OK
-            self.torque[i] = 0.0
-            self.mean_dist[i] = 0.0
-            self.saturated[i] = False
-        kernel.observe_batch(
-            np.asarray(rows, dtype=np.int64), self.state, self.steps, self.traj, self.keys,
-            self.cfg, self.obs, self.ref_pose,
-        )  # fmt: skip
+            b.state[i] = 0.0
+            b.state[i, layout.S_POSE : layout.S_POSE + 3] = draw.initial_pose
+            b.steps[i] = 0
+            b.plant[i] = encode_plant(draw.robot)
+            b.traj[i] = draw.trajectory
+            b.dist[i] = draw.disturbances
+            b.keys[i] = np.uint64(draw.noise_key)
+            b.reward[i] = 0.0
+            b.status[i] = layout.STATUS_OK
+            b.torque[i] = 0.0
+            b.mean_dist[i] = 0.0
+            b.saturated[i] = False
+        kernel.observe_batch(np.asarray(rows, dtype=np.int64), b)
 
     def step(self, action: NDArray[np.floating], active: NDArray[np.bool_] | None = None) -> None:
         """Advance the ``active`` rows (default all) by one control period.
@@ -204,31 +218,45 @@ class BatchSimulator:
             where = f" in row {bad}" if self.num_rows > 1 else ""
             raise ValueError(f"action must be finite, got {action[bad].tolist()}{where}")
         if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
-            kernel.step_batch_parallel(rows, action, *self._arrays)
+            kernel.step_batch_parallel(rows, action, self.batch)
         else:
-            kernel.step_rows(0, self.num_rows, rows, action, *self._arrays)
+            kernel.step_rows(0, self.num_rows, rows, action, self.batch)
 
     @property
     def terminated(self) -> NDArray[np.bool_]:
         """Rows whose episode ended by leaving the error bound or a non-finite state."""
-        return self.status != kernel.STATUS_OK
+        return self.batch.status != layout.STATUS_OK
 
     @property
     def truncated(self) -> NDArray[np.bool_]:
         """Rows that reached the scenario's duration."""
-        return self.steps >= self.max_steps
+        return self.batch.steps >= self.max_steps
+
+    def info_arrays(self) -> dict[str, NDArray[Any]]:
+        """Every entry of :data:`~mecanum_gym.info.INFO_FIELDS` for all rows, ``(N, ...)`` views."""
+        b = self.batch
+        values = {
+            "time": b.steps * self.config.control_period,
+            "pose": b.state[:, layout.S_POSE : layout.S_POSE + 3],
+            "reference": b.ref_pose,
+            "wheel_speeds": b.state[:, layout.S_WHEEL_SPEED : layout.S_WHEEL_SPEED + 4],
+            "torque": b.torque,
+            "disturbance": b.mean_dist,
+            "saturated": b.saturated,
+        }
+        return {key: values[key] for key in INFO_FIELDS}
+
+    def termination_reason(self, i: int) -> str | None:
+        """Why row ``i``'s episode terminated, or None."""
+        return TERMINATION_REASONS.get(int(self.batch.status[i]))
 
     def info(self, i: int) -> dict[str, Any]:
-        """``info`` of row ``i`` in physical units (float64 copies)."""
-        info: dict[str, Any] = {
-            "time": float(self.steps[i] * self.config.control_period),
-            "pose": self.state[i, 4:7].copy(),
-            "reference": self.ref_pose[i].copy(),
-            "wheel_speeds": self.state[i, 0:4].copy(),
-            "torque": self.torque[i].copy(),
-            "disturbance": self.mean_dist[i].copy(),
-            "saturated": bool(self.saturated[i]),
-        }
-        if self.status[i] in TERMINATION_REASONS:
-            info["termination_reason"] = TERMINATION_REASONS[int(self.status[i])]
+        """``info`` of row ``i`` in physical units (float64 copies, Python scalars)."""
+        info: dict[str, Any] = {key: value[i].copy() for key, value in self.info_arrays().items()}
+        for key, field in INFO_FIELDS.items():
+            if field.shape == ():
+                info[key] = info[key].item()
+        reason = self.termination_reason(i)
+        if reason is not None:
+            info["termination_reason"] = reason
         return info

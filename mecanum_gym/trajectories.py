@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mecanum_gym import kernel
+from mecanum_gym import layout, signals
 from mecanum_gym.specs import Named, Range, build, draw
 
 __all__ = [
@@ -65,7 +65,7 @@ class Trajectory(Named):
 
     def encode(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """The kernel row of this trajectory, drawing any ranges from ``rng``."""
-        row = np.zeros(kernel.TRAJ_COLS)
+        row = np.zeros(layout.TRAJ_COLS)
         path = self._path_params(rng)
         row[0] = self.kind
         row[1] = draw(self.heading, rng)  # type: ignore[attr-defined]
@@ -86,7 +86,7 @@ def evaluate_row(
     """Evaluate an encoded trajectory row at ``times`` with the kernel's own :func:`reference`."""
     times = np.atleast_1d(np.asarray(times, dtype=np.float64))
     out = np.empty((times.size, 9))
-    kernel.reference_series(row, times, out)
+    signals.reference_series(row, times, out)
     return out[:, 0:3], out[:, 3:6], out[:, 6:9]
 
 
@@ -95,7 +95,7 @@ class Circle(Trajectory):
     """The paper's circle: ``x = cx + r sin(w t + phase)``, ``y = cy + r cos(w t + phase)``."""
 
     name: ClassVar[str] = "circle"
-    kind: ClassVar[int] = kernel.TRAJ_CIRCLE
+    kind: ClassVar[int] = layout.TRAJ_CIRCLE
     path_fields: ClassVar[tuple[str, ...]] = ("radius", "angular_speed", "center_x", "center_y", "phase")
     radius: Number = 2.0
     angular_speed: Number = 0.25
@@ -111,7 +111,7 @@ class FigureEight(Trajectory):
     """A lemniscate of Gerono: ``x = cx + a sin(w t)``, ``y = cy + (a/2) sin(2 w t)``."""
 
     name: ClassVar[str] = "figure_eight"
-    kind: ClassVar[int] = kernel.TRAJ_FIGURE_EIGHT
+    kind: ClassVar[int] = layout.TRAJ_FIGURE_EIGHT
     path_fields: ClassVar[tuple[str, ...]] = ("size", "angular_speed", "center_x", "center_y")
     size: Number = 2.0
     angular_speed: Number = 0.25
@@ -126,7 +126,7 @@ class Square(Trajectory):
     """A square of side ``side`` driven at constant ``speed``, with sharp corners."""
 
     name: ClassVar[str] = "square"
-    kind: ClassVar[int] = kernel.TRAJ_SQUARE
+    kind: ClassVar[int] = layout.TRAJ_SQUARE
     path_fields: ClassVar[tuple[str, ...]] = ("side", "speed", "center_x", "center_y")
     side: Number = 2.0
     speed: Number = 0.4
@@ -148,7 +148,7 @@ class Line(Trajectory):
     """A straight line at constant velocity: ``(x0, y0) + (vx, vy) t``."""
 
     name: ClassVar[str] = "line"
-    kind: ClassVar[int] = kernel.TRAJ_LINE
+    kind: ClassVar[int] = layout.TRAJ_LINE
     path_fields: ClassVar[tuple[str, ...]] = ("x0", "y0", "vx", "vy")
     x0: Number = 0.0
     y0: Number = 0.0
@@ -169,7 +169,7 @@ class RandomCurve(Trajectory):
     """
 
     name: ClassVar[str] = "random"
-    kind: ClassVar[int] = kernel.TRAJ_RANDOM
+    kind: ClassVar[int] = layout.TRAJ_RANDOM
     amplitude: Number = 1.5
     min_angular_speed: Number = 0.1
     max_angular_speed: Number = 0.4
@@ -187,7 +187,7 @@ class RandomCurve(Trajectory):
     def _path_params(self, rng: np.random.Generator) -> list[float]:
         amplitude = draw(self.amplitude, rng)
         low, high = draw(self.min_angular_speed, rng), draw(self.max_angular_speed, rng)
-        n = kernel.RANDOM_HARMONICS
+        n = layout.RANDOM_HARMONICS
         params: list[float] = []
         for _axis in range(2):
             params += list(rng.uniform(amplitude / (2 * n), amplitude / n, size=n))

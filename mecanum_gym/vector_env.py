@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from mecanum_gym.env import ControlInterface, split_kwargs
 from mecanum_gym.observation import observation_space
 from mecanum_gym.scenarios import Scenario
-from mecanum_gym.simulator import TERMINATION_REASONS, BatchSimulator
+from mecanum_gym.simulator import BatchSimulator
 
 __all__ = ["MecanumTrackVectorEnv"]
 
@@ -139,24 +139,15 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
                 else np.where(mask.reshape((-1,) + (1,) * (values.ndim - 1)), values, 0).astype(values.dtype)
             )
 
-        values = {
-            "time": sim.steps * self.config.control_period,
-            "pose": sim.state[:, 4:7],
-            "reference": sim.ref_pose,
-            "wheel_speeds": sim.state[:, 0:4],
-            "torque": sim.torque,
-            "disturbance": sim.mean_dist,
-            "saturated": sim.saturated,
-        }
         infos: dict[str, Any] = {}
-        for key, value in values.items():
+        for key, value in sim.info_arrays().items():
             infos[key] = masked(np.asarray(value))
             infos[f"_{key}"] = mask.copy()
         ended = np.flatnonzero(mask & sim.terminated)
         if ended.size:
             reasons = np.full(self.num_envs, None, dtype=object)
             for i in ended:
-                reasons[i] = TERMINATION_REASONS[int(sim.status[i])]
+                reasons[i] = sim.termination_reason(i)
             infos["termination_reason"] = reasons
             infos["_termination_reason"] = np.isin(np.arange(self.num_envs), ended)
         return infos

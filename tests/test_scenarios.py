@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from mecanum_gym import kernel
 from mecanum_gym import scenarios as scenarios_module
+from mecanum_gym import signals
 from mecanum_gym.disturbances import make_disturbances, paper_disturbance
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.scenarios import PRESETS, make_scenario
@@ -65,7 +65,7 @@ def test_random_curves_start_at_the_centre_and_stay_within_their_amplitude() -> 
 def disturbance_at(spec: object, t: float) -> np.ndarray:
     table = np.stack([d.encode(np.random.default_rng(0)) for d in make_disturbances(spec)])
     out = np.empty(4)
-    kernel.smooth_disturbance(table, t, t, out)
+    signals.smooth_disturbance(table, t, t, out)
     return out
 
 
@@ -90,10 +90,10 @@ def test_square_wave_jumps_are_found_inside_a_step() -> None:
     table = np.stack([d.encode(np.random.default_rng(0)) for d in make_disturbances(
         [{"name": "square_wave", "angular_frequency": 2.0, "phase": 0.5}, {"name": "step", "start": 0.37}]
     )])  # fmt: skip
-    assert kernel.next_edge(table, 0.3, 0.4) == 0.37
+    assert signals.next_edge(table, 0.3, 0.4) == 0.37
     zero = (math.pi - 0.5) / 2.0
-    assert kernel.next_edge(table, 1.2, 1.4) == pytest.approx(zero)
-    assert kernel.next_edge(table, 0.5, 0.6) == 0.6
+    assert signals.next_edge(table, 1.2, 1.4) == pytest.approx(zero)
+    assert signals.next_edge(table, 0.5, 0.6) == 0.6
 
 
 def test_white_noise_has_the_requested_spread_and_is_held_per_step() -> None:

@@ -1,0 +1,43 @@
+"""What the env's ``info`` holds: one table from which every consumer derives its keys.
+
+The single env's ``info``, the vector env's ``infos`` (each key with its ``_key`` mask) and the
+metrics' record fields (:data:`mecanum_gym.metrics.RECORD_FIELDS`) are built from
+:data:`INFO_FIELDS`, in its order. ``termination_reason`` is added at the end of a terminated
+episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["INFO_FIELDS", "InfoField"]
+
+
+@dataclass(frozen=True)
+class InfoField:
+    """One entry of ``info``.
+
+    :param shape: its shape per robot (``()`` for a scalar, given as a Python float or bool).
+    :param dtype: ``np.float64`` or ``np.bool_``.
+    :param unit: its unit.
+    :param description: one line.
+    """
+
+    shape: tuple[int, ...]
+    dtype: type
+    unit: str
+    description: str
+
+
+INFO_FIELDS: dict[str, InfoField] = {
+    "time": InfoField((), np.float64, "s", "time of the record"),
+    "pose": InfoField((3,), np.float64, "m, m, rad", "true pose (x, y, phi)"),
+    "reference": InfoField((3,), np.float64, "m, m, rad", "reference pose (x_d, y_d, phi_d)"),
+    "wheel_speeds": InfoField((4,), np.float64, "rad/s", "true wheel speeds"),
+    "torque": InfoField((4,), np.float64, "N m", "torque applied over the last step, after saturation"),
+    "disturbance": InfoField((4,), np.float64, "N m", "mean disturbance torque over the last step"),
+    "saturated": InfoField((), np.bool_, "", "some wheel's commanded torque was at the limit, |a| >= 1"),
+}
+"""Every key of ``info`` (but ``termination_reason``), in order."""
