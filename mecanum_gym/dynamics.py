@@ -3,8 +3,10 @@
 Each model is an update function in the shape python-control gives a nonlinear plant,
 ``f(t, x, u, plant, out)``: ``out = dx/dt`` for the state ``x`` (layout ``S_*``), the inputs ``u``
 (layout ``U_*``: commanded and disturbance wheel torques) and the robot's plant row (layout
-``P_*``). :func:`derivative` dispatches on the row's ``P_DYNAMICS``; the integrator
-(:mod:`mecanum_gym.integrator`) knows nothing else of the robot.
+``P_*``). :func:`derivative` computes the actuator's part (:mod:`mecanum_gym.actuator`: the lag
+state, the motor torques, the wheel angles), then dispatches on the row's ``P_DYNAMICS`` for the
+wheel speeds and the pose; the integrator (:mod:`mecanum_gym.integrator`) knows nothing else of
+the robot.
 """
 
 from __future__ import annotations
@@ -14,18 +16,19 @@ import math
 import numba
 import numpy as np
 
+from mecanum_gym.actuator import actuator_derivative
 from mecanum_gym.layout import (
     DYNAMICS_PAPER,
     P_DYNAMICS,
     P_FKIN,
     P_FRICTION,
     P_MINV,
+    S_IMPULSE,
     S_PHI,
     S_WHEEL_SPEED,
     S_X,
     S_Y,
     U_DISTURBANCE,
-    U_TORQUE,
 )
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -33,18 +36,18 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 @_jit
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """The paper's Lagrangian wheel dynamics, eqs. (5)-(11).
+    """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
-    ``M qddot + D qdot = tau - tau_d``, ``pdot = Rot(phi) F qdot``, with ``tau`` the commanded
-    and ``tau_d`` the disturbance torques of ``u``; ``t`` is not used (the model is
-    time-invariant).
+    ``M qddot + D qdot = tau - tau_d``, ``pdot = Rot(phi) F qdot``, with ``tau`` the motor torques
+    that :func:`~mecanum_gym.actuator.actuator_derivative` wrote to ``out[S_IMPULSE:]`` and
+    ``tau_d`` the disturbance torques of ``u``; ``t`` is not used (the model is time-invariant).
     """
     w = S_WHEEL_SPEED
     friction = plant[P_FRICTION]
     for i in range(4):
         acc = 0.0
         for j in range(4):
-            net = u[U_TORQUE + j] - u[U_DISTURBANCE + j]
+            net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
             acc += plant[P_MINV + 4 * i + j] * (net - friction * x[w + j])
         out[w + i] = acc
     f = P_FKIN
@@ -59,10 +62,11 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
 
 @_jit
 def derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """``out = dx/dt`` by the dynamics model the plant row names.
+    """``out = dx/dt``: the actuator's part, then the dynamics model the plant row names.
 
     :raises ValueError: a ``P_DYNAMICS`` that no model has.
     """
+    actuator_derivative(x, u, plant, out)
     model = int(plant[P_DYNAMICS])
     if model == DYNAMICS_PAPER:
         paper_derivative(t, x, u, plant, out)

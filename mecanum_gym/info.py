@@ -36,8 +36,22 @@ INFO_FIELDS: dict[str, InfoField] = {
     "pose": InfoField((3,), np.float64, "m, m, rad", "true pose (x, y, phi)"),
     "reference": InfoField((3,), np.float64, "m, m, rad", "reference pose (x_d, y_d, phi_d)"),
     "wheel_speeds": InfoField((4,), np.float64, "rad/s", "true wheel speeds"),
-    "torque": InfoField((4,), np.float64, "N m", "torque applied over the last step, after saturation"),
+    "torque_command": InfoField(
+        (4,), np.float64, "N m", "torque commanded at the last step, after saturation"
+    ),
+    "torque": InfoField(
+        (4,),
+        np.float64,
+        "N m",
+        "mean motor torque at the wheels over the last step (after delay, lag, limits)",
+    ),
     "disturbance": InfoField((4,), np.float64, "N m", "mean disturbance torque over the last step"),
+    "windowed_disturbance": InfoField(
+        (4,),
+        np.float64,
+        "N m",
+        "the same of the deterministic (windowed) disturbance terms, white noise left out",
+    ),
     "saturated": InfoField((), np.bool_, "", "some wheel's commanded torque was at the limit, |a| >= 1"),
 }
 """Every key of ``info`` (but ``termination_reason``), in order."""

@@ -4,7 +4,9 @@ The torque command is held over the period (zero-order hold). The time-varying d
 evaluated at the stage times, so a smooth disturbance keeps the fourth order; white noise is
 held over the control period. A physics step that contains a jump of the disturbance (a window
 edge, a square wave's switch) is split at the jump. The robot enters only through
-:func:`mecanum_gym.dynamics.derivative` and the state size.
+:func:`mecanum_gym.dynamics.derivative`, the state size and, after each Runge-Kutta step, the
+implicit step of the dry friction (:func:`mecanum_gym.actuator.coulomb_step`, first order: a
+Lie splitting).
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from mecanum_gym.actuator import coulomb_step
 from mecanum_gym.dynamics import derivative
-from mecanum_gym.layout import INPUT_SIZE, STATE_SIZE, U_DISTURBANCE, U_TORQUE
+from mecanum_gym.layout import INPUT_SIZE, S_IMPULSE, STATE_SIZE, U_DISTURBANCE, U_TORQUE
 from mecanum_gym.signals import next_edge, smooth_disturbance
 
 #: Rows of the scratch array the integrator uses; its columns must hold a state and an input.
@@ -42,11 +45,13 @@ def rk4_piece(
     noise: np.ndarray,
     weight: float,
     mean_dist: np.ndarray,
+    mean_windowed: np.ndarray,
     work: np.ndarray,
 ) -> None:
     """One classical RK4 step of ``x`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
 
-    Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist``.
+    Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist``, and
+    that of its deterministic (windowed) terms alone to ``mean_windowed``.
     """
     n = STATE_SIZE
     h = tb - ta
@@ -57,6 +62,7 @@ def rk4_piece(
     smooth_disturbance(dist, mid, mid, dm)
     smooth_disturbance(dist, tb, mid, d1)
     for j in range(4):
+        mean_windowed[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
         d0[j] += noise[j]
         dm[j] += noise[j]
         d1[j] += noise[j]
@@ -89,21 +95,27 @@ def integrate_control_period(
     dist: np.ndarray,
     noise: np.ndarray,
     mean_dist: np.ndarray,
+    mean_windowed: np.ndarray,
     work: np.ndarray,
 ) -> None:
     """Advance one robot's state ``x`` in place over control step ``step``.
 
-    ``u`` (the commanded torques) is held; the applied disturbance is ``smooth_disturbance(t) +
-    noise``. The mean disturbance over the period is written to ``mean_dist``. Step boundaries
-    are computed from the step index, so the end of one physics step is bit for bit the start of
-    the next. ``work`` is scratch space, ``(WORK_ROWS, WORK_COLS)``.
+    ``u`` (the torques commanded to the motors) is held; the applied disturbance is
+    ``smooth_disturbance(t) + noise``. The mean disturbance over the period is written to
+    ``mean_dist``, that of its deterministic terms to ``mean_windowed``; ``x[S_IMPULSE:]`` starts
+    at 0, so it ends as the integral of the motor torques over the period. Step boundaries are
+    computed from the step index, so the end of one physics step is bit for bit the start of the
+    next. ``work`` is scratch space, ``(WORK_ROWS, WORK_COLS)``.
     """
     for j in range(4):
         mean_dist[j] = 0.0
+        mean_windowed[j] = 0.0
+        x[S_IMPULSE + j] = 0.0
     for n in range(substeps):
         ta = (step + n / substeps) * dt
         tb = (step + (n + 1.0) / substeps) * dt
         while ta < tb:
             te = next_edge(dist, ta, tb)
-            rk4_piece(x, u, ta, te, plant, dist, noise, (te - ta) / dt, mean_dist, work)
+            rk4_piece(x, u, ta, te, plant, dist, noise, (te - ta) / dt, mean_dist, mean_windowed, work)
+            coulomb_step(x, plant, te - ta)
             ta = te

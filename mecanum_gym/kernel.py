@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from mecanum_gym.actuator import delayed_command
 from mecanum_gym.integrator import WORK_COLS, WORK_ROWS, integrate_control_period
 from mecanum_gym.layout import (
     CFG_DT,
@@ -28,8 +29,12 @@ from mecanum_gym.layout import (
     CFG_RATE_WEIGHT,
     CFG_SUBSTEPS,
     CFG_TORQUE_LIMIT,
+    M_POSE,
+    M_WHEEL_SPEED,
+    P_NO_LOAD_SPEED,
+    P_TIME_CONSTANT,
+    S_IMPULSE,
     S_PHI,
-    S_WHEEL_SPEED,
     S_X,
     S_Y,
     STATE_SIZE,
@@ -38,6 +43,7 @@ from mecanum_gym.layout import (
     STATUS_OK,
 )
 from mecanum_gym.observation import FLOAT32_MAX, WHEEL_SPEED_SCALE
+from mecanum_gym.sensors import measure, observed_step
 from mecanum_gym.signals import counter_normal, held_noise, reference
 
 _CHANNEL_SENSOR = 1000
@@ -59,9 +65,16 @@ class Batch(NamedTuple):
     :param reward: ``(N,)`` float64, the reward of the last step.
     :param status: ``(N,)`` int64, ``STATUS_*`` of the last step.
     :param ref_pose: ``(N, 3)`` float64, the reference pose at the observation.
-    :param torque: ``(N, 4)`` float64, the torque of the last step, N m.
+    :param torque_command: ``(N, 4)`` float64, the torque commanded at the last step (after
+        saturation), N m.
+    :param torque: ``(N, 4)`` float64, the mean motor torque at the wheels over the last step, N m.
     :param mean_dist: ``(N, 4)`` float64, the mean disturbance torque over the last step, N m.
+    :param mean_windowed: ``(N, 4)`` float64, the same of the deterministic disturbance terms.
     :param saturated: ``(N,)`` bool, whether the last action was clipped.
+    :param delay_line: ``(N, D + 1, 4)`` float64, the last commands (``D``: the longest delay).
+    :param history: ``(N, H + 1, MEASUREMENT_SIZE)`` float64, the last measurements (``H``: the
+        longest latency; layout ``M_*``).
+    :param encoder_count: ``(N, 4)`` float64, the encoders' counts at the last step.
     """
 
     config: np.ndarray
@@ -75,9 +88,14 @@ class Batch(NamedTuple):
     reward: np.ndarray
     status: np.ndarray
     ref_pose: np.ndarray
+    torque_command: np.ndarray
     torque: np.ndarray
     mean_dist: np.ndarray
+    mean_windowed: np.ndarray
     saturated: np.ndarray
+    delay_line: np.ndarray
+    history: np.ndarray
+    encoder_count: np.ndarray
 
 
 @_jit
@@ -93,28 +111,33 @@ def observe(
     traj: np.ndarray,
     key: np.uint64,
     config: np.ndarray,
+    plant: np.ndarray,
+    history: np.ndarray,
     obs: np.ndarray,
     ref_pose: np.ndarray,
     ref: np.ndarray,
 ) -> float:
     """Write one row's float32 observation at control step ``step``; return the position error (m).
 
-    ``ref_pose`` receives the reference pose; ``ref`` (9 values) is scratch space. Sensor noise
-    (from ``config``) is added to the measured pose and wheel speeds; the returned error is the
-    true one.
+    The reference entries are those of step ``step``; the measured ones come from the
+    measurement of :func:`~mecanum_gym.sensors.observed_step` in ``history``, with the sensor
+    noise (from ``config``) of that step. ``ref_pose`` receives the reference pose; ``ref`` (9
+    values) is scratch space. The returned error is the true, current one.
     """
     t = step * config[CFG_DT]
     reference(traj, t, ref)
-    ex, ey = ref[0] - s[S_X], ref[1] - s[S_Y]
-    ephi = wrap_angle(ref[2] - s[S_PHI])
+    seen = observed_step(step, plant)
+    m = history[seen % history.shape[0]]
+    ex, ey = ref[0] - m[M_POSE], ref[1] - m[M_POSE + 1]
+    ephi = wrap_angle(ref[2] - m[M_POSE + 2])
     sp, sh, sw = config[CFG_NOISE_POSITION], config[CFG_NOISE_HEADING], config[CFG_NOISE_WHEEL]
     c = _CHANNEL_SENSOR
-    phi_meas = s[S_PHI]
+    phi_meas = m[M_POSE + 2]
     if sp > 0.0:
-        ex -= sp * counter_normal(key, step, c)
-        ey -= sp * counter_normal(key, step, c + 1)
+        ex -= sp * counter_normal(key, seen, c)
+        ey -= sp * counter_normal(key, seen, c + 1)
     if sh > 0.0:
-        noise_phi = sh * counter_normal(key, step, c + 2)
+        noise_phi = sh * counter_normal(key, seen, c + 2)
         ephi = wrap_angle(ephi - noise_phi)
         phi_meas += noise_phi
     bound = config[CFG_ERROR_BOUND]
@@ -126,22 +149,24 @@ def observe(
     for i in range(6):
         obs[5 + i] = min(max(ref[3 + i], -FLOAT32_MAX), FLOAT32_MAX)
     for j in range(4):
-        w = s[S_WHEEL_SPEED + j]
+        w = m[M_WHEEL_SPEED + j]
         if sw > 0.0:
-            w += sw * counter_normal(key, step, c + 3 + j)
+            w += sw * counter_normal(key, seen, c + 3 + j)
         obs[11 + j] = min(max(w * WHEEL_SPEED_SCALE, -FLOAT32_MAX), FLOAT32_MAX)
     ref_pose[0], ref_pose[1], ref_pose[2] = ref[0], ref[1], ref[2]
     return math.sqrt((ref[0] - s[S_X]) ** 2 + (ref[1] - s[S_Y]) ** 2)
 
 
 @_jit
-def observe_batch(rows: np.ndarray, batch: Batch) -> None:
-    """:func:`observe` for the listed rows (used at reset)."""
+def reset_rows(rows: np.ndarray, batch: Batch) -> None:
+    """Take the first measurement of the listed rows and write their observation (at reset)."""
     ref = np.empty(9)
+    dt = batch.config[CFG_DT]
     for i in rows:
+        measure(batch.state[i], batch.steps[i], batch.plant[i], dt, batch.encoder_count[i], batch.history[i])
         observe(
-            batch.state[i], batch.steps[i], batch.traj[i], batch.keys[i], batch.config, batch.obs[i],
-            batch.ref_pose[i], ref,
+            batch.state[i], batch.steps[i], batch.traj[i], batch.keys[i], batch.config, batch.plant[i],
+            batch.history[i], batch.obs[i], batch.ref_pose[i], ref,
         )  # fmt: skip
 
 
@@ -172,9 +197,10 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     """Advance the active rows ``lo <= i < hi`` of ``batch`` by one control period, in place.
 
     The action (normalised torques, finite: see :func:`first_bad_action`) is clipped to
-    ``[-1, 1]`` and scaled by the torque limit, then held over the period. Writes the new state,
-    observation, reward, status (``STATUS_*``), reference pose, applied torque, mean disturbance
-    and whether some torque was at the limit. A row whose state would stop being finite keeps its
+    ``[-1, 1]`` and scaled by the torque limit: the command, which passes the actuator's delay
+    line and is held over the period. Writes the new state, measurement, observation, reward,
+    status (``STATUS_*``), reference pose, command, mean wheel torque, mean disturbance and
+    whether some torque was at the limit. A row whose state would stop being finite keeps its
     last finite state and gets ``STATUS_NON_FINITE``.
     """
     config = batch.config
@@ -183,6 +209,7 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     limit = config[CFG_TORQUE_LIMIT]
     work = np.empty((WORK_ROWS, WORK_COLS))
     u = np.empty(4)
+    applied = np.empty(4)
     noise = np.empty(4)
     saved = np.empty(STATE_SIZE)
     ref = np.empty(9)
@@ -192,38 +219,54 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
         sat = False
         effort = 0.0
         rate = 0.0
-        torque = batch.torque[i]
+        command = batch.torque_command[i]
         for j in range(4):
             a = action[i, j]
             if a >= 1.0 or a <= -1.0:
                 sat = True
                 a = 1.0 if a > 0.0 else -1.0
             effort += a * a
-            rate += (a - torque[j] / limit) ** 2
+            rate += (a - command[j] / limit) ** 2
             u[j] = a * limit
         step = batch.steps[i]
-        dist, key, obs, ref_pose = batch.dist[i], batch.keys[i], batch.obs[i], batch.ref_pose[i]
-        held_noise(dist, step * dt, key, step, noise)
+        plant, dist, key = batch.plant[i], batch.dist[i], batch.keys[i]
         s = batch.state[i]
         saved[:] = s
+        delayed_command(batch.delay_line[i], step, plant, u, applied)
+        held_noise(dist, step * dt, key, step, noise)
         integrate_control_period(
-            s, u, step, dt, substeps, batch.plant[i], dist, noise, batch.mean_dist[i], work
+            s,
+            applied,
+            step,
+            dt,
+            substeps,
+            plant,
+            dist,
+            noise,
+            batch.mean_dist[i],
+            batch.mean_windowed[i],
+            work,
         )
         finite = True
         for k in range(STATE_SIZE):
             if not math.isfinite(s[k]):
                 finite = False
+        obs, ref_pose, history = batch.obs[i], batch.ref_pose[i], batch.history[i]
         if not finite:
             s[:] = saved
             batch.status[i] = STATUS_NON_FINITE
             batch.reward[i] = 0.0
-            observe(s, step, batch.traj[i], key, config, obs, ref_pose, ref)
+            observe(s, step, batch.traj[i], key, config, plant, history, obs, ref_pose, ref)
             continue
         batch.steps[i] = step + 1
+        torque = batch.torque[i]
+        smooth = plant[P_TIME_CONSTANT] > 0.0 or plant[P_NO_LOAD_SPEED] > 0.0
         for j in range(4):
-            torque[j] = u[j]
+            torque[j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
+            command[j] = u[j]
         batch.saturated[i] = sat
-        err = observe(s, step + 1, batch.traj[i], key, config, obs, ref_pose, ref)
+        measure(s, step + 1, plant, dt, batch.encoder_count[i], history)
+        err = observe(s, step + 1, batch.traj[i], key, config, plant, history, obs, ref_pose, ref)
         ephi = wrap_angle(ref_pose[2] - s[S_PHI])
         batch.reward[i] = tracking_reward(err, ephi, effort, rate, config)
         batch.status[i] = STATUS_ERROR_BOUND if err > config[CFG_ERROR_BOUND] else STATUS_OK

@@ -11,6 +11,9 @@ name               size   what
 =================  =====  =====================================================================
 ``S_WHEEL_SPEED``  4      wheel speeds ``qdot`` (rad/s)
 ``S_POSE``         3      world pose ``(x, y, phi)`` (m, m, rad); ``S_X``, ``S_Y``, ``S_PHI``
+``S_MOTOR_TORQUE`` 4      the lagged motor torques ``u`` (N m; used with a ``time_constant``)
+``S_WHEEL_ANGLE``  4      wheel angles ``q`` since the reset (rad; read by the encoders)
+``S_IMPULSE``      4      ``integral u_wheel dt`` since the start of the control period (N m s)
 =================  =====  =====================================================================
 
 The inputs of a derivative function, ``INPUT_SIZE`` entries: ``U_TORQUE`` (4, the torques the
@@ -26,7 +29,18 @@ name               size   what
 ``P_MINV``         16     ``M^-1``, row-major (kg^-1 m^-2)
 ``P_FKIN``         12     forward kinematics ``F`` (3 x 4), row-major (m)
 ``P_FRICTION``     1      viscous wheel friction ``D`` (N m s/rad)
+``P_INERTIA``      16     ``M``, row-major (kg m^2)
+``P_TORQUE_LIMIT`` 1      the motor's stall torque (N m)
+``P_TIME_CONSTANT`` 1     lag of the motor torque (s; 0: none)
+``P_NO_LOAD_SPEED`` 1     end of the torque-speed line (rad/s; 0: no line)
+``P_COULOMB``      1      dry wheel friction (N m)
+``P_DELAY_STEPS``  1      actuation delay (control periods)
+``P_LATENCY_STEPS`` 1     measurement latency (control periods)
+``P_ENCODER_COUNTS`` 1    counts per wheel revolution (0: exact wheel speeds)
 =================  =====  =====================================================================
+
+A measurement (what the sensors read at one control step, before their noise) has
+``MEASUREMENT_SIZE`` entries: ``M_POSE`` (3, x, y, phi) and ``M_WHEEL_SPEED`` (4).
 """
 
 from __future__ import annotations
@@ -37,7 +51,10 @@ S_POSE = 4
 S_X = 4
 S_Y = 5
 S_PHI = 6
-STATE_SIZE = 7
+S_MOTOR_TORQUE = 7
+S_WHEEL_ANGLE = 11
+S_IMPULSE = 15
+STATE_SIZE = 19
 
 # Inputs of a derivative function.
 U_TORQUE = 0
@@ -49,10 +66,23 @@ P_DYNAMICS = 0
 P_MINV = 1
 P_FKIN = 17
 P_FRICTION = 29
-PLANT_COLS = 30
+P_INERTIA = 30
+P_TORQUE_LIMIT = 46
+P_TIME_CONSTANT = 47
+P_NO_LOAD_SPEED = 48
+P_COULOMB = 49
+P_DELAY_STEPS = 50
+P_LATENCY_STEPS = 51
+P_ENCODER_COUNTS = 52
+PLANT_COLS = 53
 
 #: Dynamics models (``P_DYNAMICS``): the paper's Lagrangian wheel dynamics, eqs. (5)-(11).
 DYNAMICS_PAPER = 0
+
+# A measurement.
+M_POSE = 0
+M_WHEEL_SPEED = 3
+MEASUREMENT_SIZE = 7
 
 # Trajectory rows: [kind, heading0, heading_rate, p0, p1, ...].
 TRAJ_COLS = 24

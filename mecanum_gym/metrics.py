@@ -6,9 +6,12 @@ observation, so a scripted and a learned policy are scored by the same numbers.
 Conventions
 -----------
 An episode of ``N`` steps has ``N + 1`` records: the one of ``reset`` (time 0) and one per step.
-The ``torque``, ``disturbance`` and ``saturated`` of record ``k >= 1`` describe step ``k``, from
-``t_{k-1}`` to ``t_k`` (the torque is held over it); those of the reset record describe no step and
-are left out. Errors are sampled at every record, the reset one included.
+The ``torque``, ``windowed_disturbance`` and ``saturated`` of record ``k >= 1`` describe step
+``k``, from ``t_{k-1}`` to ``t_k``; those of the reset record describe no step and are left out.
+The effort metrics (``control_energy``, ``peak_torque``, ``chattering``) use ``info["torque"]``,
+the mean motor torque at the wheels over each step (after the actuator's delay, lag and
+torque-speed line; without them, the held command). Errors are sampled at every record, the
+reset one included.
 
 =======================  =========  =============================================================
 metric                   unit       definition
@@ -20,7 +23,7 @@ metric                   unit       definition
 ``disturbance_rmse``     m          ``position_rmse`` over the records of the disturbance window
 ``disturbance_max``      m          ``max_position_error`` over the disturbance window
 ``settled_rmse``         m          ``position_rmse`` over the records with ``t >= settle_time``
-``control_energy``       N^2 m^2 s  ``sum_k ||u_k||^2 (t_k - t_{k-1})``, exact for held torques
+``control_energy``       N^2 m^2 s  ``sum_k ||u_k||^2 (t_k - t_{k-1})``, ``u_k`` the step's mean wheel torque
 ``peak_torque``          N m        ``max_k max_j |u_kj|``
 ``saturation_fraction``  1          fraction of the steps at the torque limit (see below)
 ``chattering``           N m        ``mean_k mean_j |u_kj - u_(k-1)j|`` over consecutive steps
@@ -28,9 +31,12 @@ metric                   unit       definition
 ``duration``             s          time of the last record
 =======================  =========  =============================================================
 
-The disturbance window is, by default, inferred per episode: from the first to the last record
-whose step had a non-zero disturbance (any wheel). Without any, the two window metrics are NaN;
-with a white-noise disturbance (the ``randomized`` preset) the window is the whole episode.
+The disturbance window is, by default, inferred per episode from the deterministic, windowed
+disturbance terms (sine, step, impulse, square wave; ``info["windowed_disturbance"]``): from the
+first to the last record whose step had a non-zero such torque (any wheel). White noise is left
+out: it acts from ``t = 0`` in the ``randomized`` preset, where it would make the window the
+whole episode and ``disturbance_rmse`` the start transient. Without a windowed term, the two
+window metrics are NaN unless a window is given.
 A window given as ``(start, end)`` seconds takes the records with ``start <= t <= end`` instead
 (times within :data:`TIME_TOLERANCE` of a bound count as inside). ``settled_rmse`` leaves out the
 start transient: the paper's robot starts 1 m off the path and needs a few seconds to reach it,
@@ -82,7 +88,7 @@ RECORD_FIELDS: dict[str, tuple[int, ...]] = {key: field.shape for key, field in 
 """The ``info`` entries an :class:`EpisodeRecorder` keeps, with their shape per record (all of
 :data:`mecanum_gym.info.INFO_FIELDS`)."""
 
-_METRIC_INPUTS = ("time", "pose", "reference", "torque", "disturbance", "saturated")
+_METRIC_INPUTS = ("time", "pose", "reference", "torque", "windowed_disturbance", "saturated")
 
 
 @dataclass(frozen=True)
@@ -144,7 +150,8 @@ def inferred_disturbance_window(time: ArrayLike, disturbance: ArrayLike) -> tupl
     """The default disturbance window of one episode: the times of its first and last disturbed step.
 
     :param time: ``(L,)`` record times, s.
-    :param disturbance: ``(L, 4)`` disturbance torques of the records (the reset record's is ignored).
+    :param disturbance: ``(L, 4)`` windowed disturbance torques of the records
+        (``info["windowed_disturbance"]``; the reset record's is ignored).
     :return: ``(start, end)`` in s, or None if no step had a non-zero disturbance.
     """
     time = np.asarray(time, dtype=np.float64)
@@ -208,7 +215,7 @@ def _equal_length_metrics(
     error = position_errors(arrays["pose"], arrays["reference"])
     heading = heading_errors(arrays["pose"], arrays["reference"])
     if disturbance_window is None:
-        disturbed = np.any(arrays["disturbance"] != 0.0, axis=-1)
+        disturbed = np.any(arrays["windowed_disturbance"] != 0.0, axis=-1)
         disturbed[:, 0] = False
         index = np.arange(time.shape[1])
         first = np.argmax(disturbed, axis=1)
@@ -276,7 +283,7 @@ def batch_metrics(
     """The metrics of a batch of episodes, padded to a common number of records.
 
     :param arrays: ``time`` ``(B, L)``, ``pose`` and ``reference`` ``(B, L, 3)``, ``torque`` and
-        ``disturbance`` ``(B, L, 4)``, ``saturated`` ``(B, L)``; entries past a row's length are
+        ``windowed_disturbance`` ``(B, L, 4)``, ``saturated`` ``(B, L)``; entries past a row's length are
         ignored (they must be finite).
     :param lengths: ``(B,)`` number of records of each episode (default: all ``L``), each >= 2.
     :param terminated: ``(B,)`` whether each episode ended early (default: none).

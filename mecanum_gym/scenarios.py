@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
+from mecanum_gym.plant import Actuator, Sensors, make_actuator, make_sensors
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.specs import check_fields, check_value, to_spec
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
@@ -81,6 +82,8 @@ class EpisodeDraw:
     :param disturbances: the kernel table of the disturbances.
     :param initial_pose: ``(x, y, phi)`` at ``t = 0`` (the robot starts at rest).
     :param noise_key: key of the counter-based generator of in-episode noise.
+    :param actuator: the actuator of the episode (fixed values).
+    :param sensors: the sensors of the episode (fixed values).
     """
 
     robot: RobotParams
@@ -88,6 +91,8 @@ class EpisodeDraw:
     disturbances: NDArray[np.float64]
     initial_pose: NDArray[np.float64]
     noise_key: int
+    actuator: Actuator = field(default_factory=Actuator)
+    sensors: Sensors = field(default_factory=Sensors)
 
 
 def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -112,6 +117,10 @@ class Scenario:
     :param robot: the nominal robot, the only one controllers know.
     :param uncertainty: factors from the nominal to the true robot.
     :param sensor_noise: measurement noise.
+    :param actuator: delay, lag, torque-speed line and dry friction of the wheel drives
+        (:class:`~mecanum_gym.plant.Actuator`; default: ideal).
+    :param sensors: latency and encoders (:class:`~mecanum_gym.plant.Sensors`; default: exact,
+        current measurements).
     :param torque_limit: actuator saturation per wheel, N m; the action 1.0 maps to it.
     :param duration: episode length, s (truncation).
     :param initial_offset: initial pose minus the reference pose at ``t = 0``.
@@ -125,6 +134,8 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     uncertainty: ParameterUncertainty = field(default_factory=ParameterUncertainty)
     sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    actuator: Actuator = field(default_factory=Actuator)
+    sensors: Sensors = field(default_factory=Sensors)
     torque_limit: float = 30.0
     duration: float = 30.0
     initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
@@ -147,6 +158,8 @@ class Scenario:
         if not isinstance(noise, SensorNoise):
             raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
         object.__setattr__(self, "sensor_noise", noise)
+        object.__setattr__(self, "actuator", make_actuator(self.actuator))
+        object.__setattr__(self, "sensors", make_sensors(self.sensors))
         for name in ("torque_limit", "duration"):
             value = check_value(getattr(self, name), name, allow_range=False)
             if not (0.0 < value < math.inf):  # type: ignore[operator]
@@ -174,7 +187,7 @@ class Scenario:
         """Draw one episode.
 
         The order of the draws is fixed: true robot, trajectory, disturbances, initial offset,
-        noise key.
+        noise key, actuator, sensors (a fixed value draws nothing).
 
         :param rng: the env's ``np_random``.
         :param options: ``reset`` options: ``initial_pose`` (x, y, phi) replaces the drawn start;
@@ -192,6 +205,8 @@ class Scenario:
             self.initial_offset_range
         )
         noise_key = int(rng.integers(0, 2**63 - 1))
+        actuator = self.actuator.sample(rng)
+        sensors = self.sensors.sample(rng)
         start, _, _ = evaluate_row(trajectory, [0.0])
         pose = start[0] + offset
         if options.get("initial_pose") is not None:
@@ -200,7 +215,9 @@ class Scenario:
             if not isinstance(options["robot"], Mapping):
                 raise ValueError("options['robot'] must be a mapping of parameter values")
             robot = robot.replace(**options["robot"])
-        return EpisodeDraw(robot, trajectory, disturbances, pose.astype(np.float64), noise_key)
+        return EpisodeDraw(
+            robot, trajectory, disturbances, pose.astype(np.float64), noise_key, actuator, sensors
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (YAML/JSON); :func:`make_scenario` reads it back."""
@@ -211,6 +228,8 @@ class Scenario:
             "robot": self.robot.to_dict(),
             "uncertainty": self.uncertainty.to_dict(),
             "sensor_noise": {f.name: getattr(self.sensor_noise, f.name) for f in fields(SensorNoise)},
+            "actuator": self.actuator.to_dict(),
+            "sensors": self.sensors.to_dict(),
             "torque_limit": self.torque_limit,
             "duration": self.duration,
             "initial_offset": list(self.initial_offset),

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from mecanum_gym import kernel, layout
 from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.observation import OBS_SIZE
-from mecanum_gym.plant import encode_plant, friction_rate
+from mecanum_gym.plant import Actuator, encode_plant, friction_rate, lag_rate, line_rate, whole_periods
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
 
@@ -102,7 +102,9 @@ class BatchSimulator:
     :param config: how it is simulated and scored.
     :param num_rows: the batch size N.
     :raises ValueError: a configuration that RK4 cannot integrate stably for some robot of the
-        scenario's uncertainty box, or an episode shorter than one control period.
+        scenario's uncertainty box (with its actuator's shortest lag and torque-speed line), a
+        delay or latency that is not a whole number of control periods, or an episode shorter
+        than one control period.
     """
 
     def __init__(self, scenario: Scenario, config: SimulationConfig, num_rows: int) -> None:
@@ -118,7 +120,10 @@ class BatchSimulator:
                 f"duration {scenario.duration} s is shorter than one control period {config.control_period} s"
             )
         for robot in scenario.uncertainty.corners(scenario.robot):
-            self._check_stable(robot)
+            self._check_stable(robot, scenario.actuator)
+        dt = config.control_period
+        _, max_delay = whole_periods(scenario.actuator.delay, dt, "actuator.delay")
+        _, max_latency = whole_periods(scenario.sensors.latency, dt, "sensors.latency")
         config_row = np.zeros(layout.CFG_SIZE)
         config_row[layout.CFG_DT] = config.control_period
         config_row[layout.CFG_SUBSTEPS] = config.physics_substeps
@@ -144,9 +149,14 @@ class BatchSimulator:
             reward=np.zeros(n),
             status=np.zeros(n, dtype=np.int64),
             ref_pose=np.zeros((n, 3)),
+            torque_command=np.zeros((n, 4)),
             torque=np.zeros((n, 4)),
             mean_dist=np.zeros((n, 4)),
+            mean_windowed=np.zeros((n, 4)),
             saturated=np.zeros(n, dtype=bool),
+            delay_line=np.zeros((n, max_delay + 1, 4)),
+            history=np.zeros((n, max_latency + 1, layout.MEASUREMENT_SIZE)),
+            encoder_count=np.zeros((n, 4)),
         )
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
@@ -166,15 +176,28 @@ class BatchSimulator:
         """``(N,)`` rewards of the last step."""
         return self.batch.reward
 
-    def _check_stable(self, robot: RobotParams) -> None:
-        rate = friction_rate(robot)
+    def _check_stable(self, robot: RobotParams, actuator: Actuator) -> None:
+        """Refuse a physics step outside RK4's stability region for the fastest decay of the plant."""
         h = self.config.physics_step
+        rates = {
+            "the fastest wheel mode decays": friction_rate(robot),
+            "the torque-speed line damps the wheels": line_rate(robot, actuator, self.scenario.torque_limit),
+            "the actuator lag decays (1 / time_constant)": lag_rate(actuator),
+        }
+        what, rate = max(rates.items(), key=lambda item: item[1])
+        if math.isinf(rate):
+            raise ValueError(
+                f"actuator.time_constant {actuator.time_constant!r} draws lags arbitrarily close to 0, "
+                f"which RK4 cannot integrate; give a range whose low end is 0 only if it is all 0, "
+                f"or at least {h / RK4_STABILITY_LIMIT:.4g} s for this physics step"
+            )
         if h * rate >= RK4_STABILITY_LIMIT:
+            largest = RK4_STABILITY_LIMIT / rate
+            substeps = math.ceil(self.config.control_period / largest * (1.0 + 1e-12))
             raise ValueError(
                 f"physics step {h:.4g} s (control_period / physics_substeps) cannot be integrated "
-                f"stably: the fastest wheel mode decays at {rate:.4g} 1/s and RK4 needs "
-                f"step * rate < {RK4_STABILITY_LIMIT}; use a physics step below "
-                f"{RK4_STABILITY_LIMIT / rate:.4g} s"
+                f"stably: {what} at {rate:.4g} 1/s and RK4 needs step * rate < {RK4_STABILITY_LIMIT}; "
+                f"use a physics step below {largest:.4g} s (physics_substeps >= {substeps})"
             )
 
     def load(self, rows: Sequence[int], draws: Sequence[EpisodeDraw]) -> None:
@@ -184,21 +207,31 @@ class BatchSimulator:
             if draw.disturbances.shape != b.dist.shape[1:]:
                 raise ValueError("episode draw does not match the scenario's disturbance table")
             _check_kinds(draw)
-            self._check_stable(draw.robot)
+            self._check_stable(draw.robot, draw.actuator)
             self.robots[i] = draw.robot
             b.state[i] = 0.0
             b.state[i, layout.S_POSE : layout.S_POSE + 3] = draw.initial_pose
             b.steps[i] = 0
-            b.plant[i] = encode_plant(draw.robot)
+            b.plant[i] = encode_plant(
+                draw.robot,
+                draw.actuator,
+                draw.sensors,
+                self.scenario.torque_limit,
+                self.config.control_period,
+            )
             b.traj[i] = draw.trajectory
             b.dist[i] = draw.disturbances
             b.keys[i] = np.uint64(draw.noise_key)
             b.reward[i] = 0.0
             b.status[i] = layout.STATUS_OK
+            b.torque_command[i] = 0.0
             b.torque[i] = 0.0
             b.mean_dist[i] = 0.0
+            b.mean_windowed[i] = 0.0
             b.saturated[i] = False
-        kernel.observe_batch(np.asarray(rows, dtype=np.int64), b)
+            b.delay_line[i] = 0.0
+            b.encoder_count[i] = 0.0
+        kernel.reset_rows(np.asarray(rows, dtype=np.int64), b)
 
     def step(self, action: NDArray[np.floating], active: NDArray[np.bool_] | None = None) -> None:
         """Advance the ``active`` rows (default all) by one control period.
@@ -240,8 +273,10 @@ class BatchSimulator:
             "pose": b.state[:, layout.S_POSE : layout.S_POSE + 3],
             "reference": b.ref_pose,
             "wheel_speeds": b.state[:, layout.S_WHEEL_SPEED : layout.S_WHEEL_SPEED + 4],
+            "torque_command": b.torque_command,
             "torque": b.torque,
             "disturbance": b.mean_dist,
+            "windowed_disturbance": b.mean_windowed,
             "saturated": b.saturated,
         }
         return {key: values[key] for key in INFO_FIELDS}

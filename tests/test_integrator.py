@@ -7,9 +7,13 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.layout import S_POSE
 from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix, kinetic_energy
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+
+#: Wheel speeds and pose, the state of the rigid robot.
+RIGID = S_POSE + 3
 
 
 def coasting_simulator(control_period: float, robot: RobotParams) -> BatchSimulator:
@@ -57,7 +61,7 @@ def test_constant_torque_agrees_with_an_adaptive_solver() -> None:
     sim = BatchSimulator(scenario, SimulationConfig(control_period=0.01), 1)
     sim.load([0], [scenario.draw(np.random.default_rng(0))])
     torque = np.array([3.0, -1.0, 2.0, 4.0])
-    y0 = sim.state[0].copy()
+    y0 = sim.state[0, :RIGID].copy()
     np.testing.assert_allclose(y0, [0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.4])
     for _ in range(300):
         sim.step((torque / scenario.torque_limit)[None])
@@ -72,7 +76,7 @@ def test_constant_torque_agrees_with_an_adaptive_solver() -> None:
         )  # fmt: skip
 
     exact = solve_ivp(rhs, (0.0, 3.0), y0, rtol=1e-12, atol=1e-12).y[:, -1]
-    np.testing.assert_allclose(sim.state[0], exact, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(sim.state[0, :RIGID], exact, rtol=1e-8, atol=1e-9)
 
 
 def smooth_run(substeps: int) -> np.ndarray:
@@ -91,7 +95,7 @@ def smooth_run(substeps: int) -> np.ndarray:
         t = 0.1 * k
         action = 0.2 * np.array([np.sin(t), np.cos(2 * t), np.sin(0.5 * t + 1), -np.cos(t)])
         env.step(action.astype(np.float32))
-        states.append(env.unwrapped.sim.state[0].copy())
+        states.append(env.unwrapped.sim.state[0, :RIGID].copy())
     return np.array(states)
 
 

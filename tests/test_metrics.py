@@ -11,6 +11,7 @@ import pytest
 from scipy import stats
 
 import mecanum_gym  # noqa: F401  (registers the env)
+from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.metrics import (
     METRICS,
     EpisodeRecorder,
@@ -32,15 +33,10 @@ def synthetic(
     time = np.arange(steps + 1) * dt
     reference = np.stack([np.cos(time), np.sin(time), 0.3 * time], axis=1)
     pose = reference - np.array([error_xy[0], error_xy[1], error_phi])
-    return {
-        "time": time,
-        "pose": pose,
-        "reference": reference,
-        "wheel_speeds": np.zeros((steps + 1, 4)),
-        "torque": np.zeros((steps + 1, 4)),
-        "disturbance": np.zeros((steps + 1, 4)),
-        "saturated": np.zeros(steps + 1, dtype=bool),
+    records = {
+        key: np.zeros((steps + 1, *field.shape), dtype=field.dtype) for key, field in INFO_FIELDS.items()
     }
+    return {**records, "time": time, "pose": pose, "reference": reference}
 
 
 def as_infos(arrays: dict[str, Any], terminated: bool = False) -> list[dict[str, Any]]:
@@ -151,9 +147,11 @@ def test_disturbance_window_inferred_and_given() -> None:
     error = np.full(steps + 1, 0.1)
     error[30:61] = 1.0 + np.arange(31) / 100.0  # records 30..60, t = 3.0..6.0
     records["pose"][:, 1] = records["reference"][:, 1] - error
-    records["disturbance"][30:61] = np.array([0.0, 2.0, 0.0, -1.0])
-    records["disturbance"][0] = 5.0  # the reset record describes no step: ignored
-    assert inferred_disturbance_window(records["time"], records["disturbance"]) == pytest.approx((3.0, 6.0))
+    records["windowed_disturbance"][30:61] = np.array([0.0, 2.0, 0.0, -1.0])
+    records["windowed_disturbance"][0] = 5.0  # the reset record describes no step: ignored
+    records["disturbance"][:] = 0.3  # white noise all along: not part of the window
+    window = inferred_disturbance_window(records["time"], records["windowed_disturbance"])
+    assert window == pytest.approx((3.0, 6.0))
     m = episode_metrics(records)
     assert m["disturbance_rmse"] == pytest.approx(math.sqrt(np.mean(error[30:61] ** 2)), rel=1e-12)
     assert m["disturbance_max"] == pytest.approx(1.3, rel=1e-12)
@@ -208,7 +206,7 @@ def test_batch_metrics_equal_per_episode_metrics() -> None:
     long = synthetic(steps=60, error_xy=(0.2, 0.0))
     short = synthetic(steps=25, error_xy=(0.0, 0.7), error_phi=0.1)
     short["torque"][1:] = 2.0
-    long["disturbance"][10:20] = 1.0
+    long["windowed_disturbance"][10:20] = 1.0
     padded = {key: np.zeros((2, *value.shape), dtype=value.dtype) for key, value in long.items()}
     for key in padded:
         padded[key][0] = long[key]

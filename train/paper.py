@@ -198,7 +198,7 @@ def plot_paper_figures(
     traces = {name: result.episode_records(0) for name, result in results.items()}
     first = next(iter(traces.values()))
     reference = first["reference"]
-    window = inferred_disturbance_window(first["time"], first["disturbance"])
+    window = inferred_disturbance_window(first["time"], first["windowed_disturbance"])
     everything = [slice(None)] * len(traces)
     inside = everything
     if window is not None:

@@ -1,0 +1,133 @@
+"""Compiled actuator effects: delay line, first-order lag, torque-speed line, Coulomb friction.
+
+Each effect is one small function reading the robot's plant row (layout ``P_*``); each is inert
+when its parameter is 0 (the rigid robot of the paper, bit for bit). The chain from the policy to
+the wheel is: command -> :func:`delayed_command` -> lag (the state ``S_MOTOR_TORQUE``, see
+:func:`actuator_derivative`) -> :func:`torque_speed_line` = the motor torque at the wheel; dry
+friction acts on the wheel as :func:`coulomb_step`, after each Runge-Kutta step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from mecanum_gym.layout import (
+    P_COULOMB,
+    P_DELAY_STEPS,
+    P_INERTIA,
+    P_NO_LOAD_SPEED,
+    P_TIME_CONSTANT,
+    P_TORQUE_LIMIT,
+    S_IMPULSE,
+    S_MOTOR_TORQUE,
+    S_WHEEL_ANGLE,
+    S_WHEEL_SPEED,
+    U_TORQUE,
+)
+
+#: Sweeps of :func:`coulomb_step`'s coordinate descent at most (it stops when a sweep changes
+#: no speed by more than ``COULOMB_TOLERANCE`` rad/s).
+COULOMB_SWEEPS = 200
+COULOMB_TOLERANCE = 1e-12
+
+_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+
+@_jit
+def delayed_command(
+    line: np.ndarray, step: np.int64, plant: np.ndarray, command: np.ndarray, out: np.ndarray
+) -> None:
+    """``out`` = the command that reaches the motor at control step ``step``, given this step's ``command``.
+
+    With a delay of ``k = P_DELAY_STEPS`` periods, that is the command of step ``step - k``, or
+    zero torque before step ``k``. ``line`` (``(L, 4)``, ``L > k``) keeps the last commands.
+    """
+    k = int(plant[P_DELAY_STEPS])
+    if k == 0:
+        for j in range(4):
+            out[j] = command[j]
+        return
+    size = line.shape[0]
+    slot = step % size
+    for j in range(4):
+        line[slot, j] = command[j]
+    for j in range(4):
+        out[j] = line[(step - k) % size, j] if step >= k else 0.0
+
+
+@_jit
+def torque_speed_line(torque: float, speed: float, plant: np.ndarray) -> float:
+    """``torque`` limited by the DC motor's torque-speed line at wheel ``speed``.
+
+    In the direction of rotation (``torque * speed > 0``) at most ``torque_limit * (1 - |speed| /
+    no_load_speed)``, and none beyond the no-load speed; a braking torque is left as it is.
+    """
+    w0 = plant[P_NO_LOAD_SPEED]
+    if w0 <= 0.0 or torque * speed <= 0.0:
+        return torque
+    available = plant[P_TORQUE_LIMIT] * max(0.0, 1.0 - abs(speed) / w0)
+    return min(torque, available) if torque > 0.0 else max(torque, -available)
+
+
+@_jit
+def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+    """The actuator's part of ``dx/dt``; writes the motor torque of each wheel to ``out[S_IMPULSE:]``.
+
+    The lag ``tau du/dt = u_c - u`` (``u_c`` the commanded torque of the inputs) if
+    ``P_TIME_CONSTANT > 0``, else ``u = u_c``; the motor torque is :func:`torque_speed_line` of
+    ``u``; the wheel angles integrate the wheel speeds. A dynamics model reads the motor torques
+    from ``out[S_IMPULSE:]`` (their integral over the period is the mean torque of ``info``).
+    """
+    tau = plant[P_TIME_CONSTANT]
+    for j in range(4):
+        if tau > 0.0:
+            applied = x[S_MOTOR_TORQUE + j]
+            out[S_MOTOR_TORQUE + j] = (u[U_TORQUE + j] - applied) / tau
+        else:
+            applied = u[U_TORQUE + j]
+            out[S_MOTOR_TORQUE + j] = 0.0
+        speed = x[S_WHEEL_SPEED + j]
+        out[S_IMPULSE + j] = torque_speed_line(applied, speed, plant)
+        out[S_WHEEL_ANGLE + j] = speed
+
+
+@_jit
+def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
+    """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
+
+    The new speeds ``w`` minimise ``(w - w*)^T M (w - w*) / 2 + h F_c sum_j |w_j|`` (``w*`` the speeds
+    before, ``M`` the inertia matrix): backward Euler of ``M dw/dt = -F_c sign(w)`` with the
+    set-valued sign at rest. A wheel whose other torques stay below ``F_c`` stops exactly and
+    stays at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of angular momentum and
+    does not reverse; the kinetic energy never rises (the step is the proximal map of a convex
+    function that is least at rest). Solved by coordinate descent with soft thresholding, exact
+    at convergence.
+    """
+    fc = plant[P_COULOMB]
+    if fc <= 0.0:
+        return
+    threshold = h * fc
+    w0 = x[S_WHEEL_SPEED]
+    w1 = x[S_WHEEL_SPEED + 1]
+    w2 = x[S_WHEEL_SPEED + 2]
+    w3 = x[S_WHEEL_SPEED + 3]
+    start = (w0, w1, w2, w3)
+    for _ in range(COULOMB_SWEEPS):
+        change = 0.0
+        for j in range(4):
+            # g = M_jj w*_j - sum_{k != j} M_jk (w_k - w*_k) = (M w*)_j - sum_{k != j} M_jk w_k
+            g = 0.0
+            for k in range(4):
+                m = plant[P_INERTIA + 4 * j + k]
+                g += m * start[k]
+                if k != j:
+                    g -= m * x[S_WHEEL_SPEED + k]
+            mjj = plant[P_INERTIA + 5 * j]
+            new = math.copysign(max(abs(g) - threshold, 0.0), g) / mjj
+            change = max(change, abs(new - x[S_WHEEL_SPEED + j]))
+            x[S_WHEEL_SPEED + j] = new
+        if change <= COULOMB_TOLERANCE:
+            return
