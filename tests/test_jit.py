@@ -18,7 +18,8 @@ warnings.simplefilter("always")
 import numpy as np
 import mecanum_gym.kernel as kernel
 print(kernel.__file__)
-print(int(kernel._mix64(np.uint64(1))))
+from mecanum_gym.signals import counter_normal
+print(counter_normal(np.uint64(1), np.int64(2), np.int64(3)))
 """
 
 
