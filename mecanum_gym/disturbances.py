@@ -3,6 +3,9 @@
 The plant is ``M qddot + D qdot = u - tau_d``: a positive disturbance opposes a positive torque.
 A scenario holds a tuple of disturbances; their torques add up. Each acts on the wheels listed in
 ``wheels`` (numbered 1 to 4 as in eq. (5); default all four) and only for ``start <= t <= end``.
+Every number is finite except ``end``, which may be ``inf`` (the default: until the episode ends);
+the window must not be empty (``start < end``; with ranges, no draw of ``start`` after a draw of
+``end``).
 
 ================  ===============================================================================
 name              torque on each listed wheel, N m
@@ -23,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
@@ -54,18 +57,52 @@ class Disturbance(Named):
 
     kind: ClassVar[int]
     not_numbers: ClassVar[frozenset[str]] = frozenset({"wheels"})
+    #: The numeric fields that may be infinite.
+    may_be_infinite: ClassVar[frozenset[str]] = frozenset({"end"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        wheels = self.wheels  # type: ignore[attr-defined]
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if field.name not in self.not_numbers | self.may_be_infinite and not np.all(np.isfinite(value)):
+                raise ValueError(f"{self.name}.{field.name} must be finite, got {value!r}")
+        object.__setattr__(self, "wheels", self._check_wheels(self.wheels))  # type: ignore[attr-defined]
+        self._check_window()
+
+    def _check_wheels(self, wheels: Any) -> tuple[int, ...]:
         if isinstance(wheels, str):
             if wheels != "all":
                 raise ValueError(f"{self.name}.wheels must be 'all' or a list of 1..4, got {wheels!r}")
-            wheels = (1, 2, 3, 4)
+            return (1, 2, 3, 4)
+        if not isinstance(wheels, Iterable):
+            raise ValueError(
+                f"{self.name}.wheels must be 'all' or a list of wheel numbers 1..4, got {wheels!r}"
+            )
         wheels = tuple(wheels)
-        if not wheels or any(w not in (1, 2, 3, 4) for w in wheels) or len(set(wheels)) != len(wheels):
+        if (
+            not wheels
+            or any(isinstance(w, (bool, np.bool_)) or w not in (1, 2, 3, 4) for w in wheels)
+            or len(set(wheels)) != len(wheels)
+        ):
             raise ValueError(f"{self.name}.wheels must be distinct wheel numbers 1..4, got {wheels!r}")
-        object.__setattr__(self, "wheels", wheels)
+        return tuple(int(w) for w in wheels)
+
+    def _check_window(self) -> None:
+        """Check that ``start`` comes before ``end``.
+
+        The latest start must be at most the earliest end, and not equal to it when both are fixed
+        (an empty window never acts).
+        """
+        start, end = getattr(self, "start", None), getattr(self, "end", None)
+        if start is None or end is None:
+            return
+        latest_start, earliest_end = np.max(start), np.min(end)
+        fixed = not isinstance(start, tuple) and not isinstance(end, tuple)
+        if latest_start > earliest_end or (fixed and latest_start == earliest_end):
+            raise ValueError(
+                f"{self.name} acts for start <= t <= end and needs start < end "
+                f"(every draw of start before every draw of end), got start={start!r}, end={end!r}"
+            )
 
     #: The fields that give the kernel row's ``(amplitude, angular_frequency, phase, start,
     #: end)``, in order; ``None`` stands for 0.
@@ -126,6 +163,13 @@ class Impulse(Disturbance):
     time: Number = 10.0
     duration: Number = 0.05
     wheels: Sequence[int] | str = "all"
+
+    def _check_window(self) -> None:
+        """A pulse of no length never acts."""
+        if np.min(self.duration) <= 0.0:
+            raise ValueError(
+                f"impulse.duration must be > 0 (a pulse of no length never acts), got {self.duration!r}"
+            )
 
     def _row(self, rng: np.random.Generator) -> list[float]:
         """The pulse as a window ``[time, time + duration]``."""

@@ -48,7 +48,19 @@ from mecanum_gym.specs import check_fields, check_value, to_spec
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
 
-__all__ = ["PRESETS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario"]
+__all__ = ["PRESETS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario", "reset_options"]
+
+
+def reset_options(options: Any) -> dict[str, Any]:
+    """``reset``'s ``options`` as a new dict (``None``: empty).
+
+    :raises ValueError: ``options`` is neither ``None`` nor a mapping.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"reset options must be a dict (or None), got {options!r}")
+    return dict(options)
 
 
 @dataclass(frozen=True)
@@ -181,7 +193,7 @@ class Scenario:
             ``robot`` (a mapping of true parameter values) replaces the drawn true robot.
         :raises ValueError: an unknown option or an invalid value.
         """
-        options = dict(options or {})
+        options = reset_options(options)
         unknown = set(options) - {"initial_pose", "robot"}
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; known: ['initial_pose', 'robot']")

@@ -20,10 +20,26 @@ from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
 
-__all__ = ["RK4_STABILITY_LIMIT", "TERMINATION_REASONS", "BatchSimulator", "SimulationConfig"]
+__all__ = [
+    "MIN_CONTROL_PERIOD",
+    "MIN_PHYSICS_STEP",
+    "RK4_STABILITY_LIMIT",
+    "TERMINATION_REASONS",
+    "BatchSimulator",
+    "SimulationConfig",
+]
 
 #: Where the real negative axis leaves the stability region of classical RK4: ``|h lambda| < 2.785``.
 RK4_STABILITY_LIMIT = 2.785
+
+#: The shortest control period, s: 100 kHz, beyond any drive's torque loop, and the finest step at
+#: which the integrator is checked (``tests/test_integrator.py``); 30 s are then 3 million steps.
+MIN_CONTROL_PERIOD = 1e-5
+
+#: The shortest RK4 step, s. At 1e-6 s, ``|h lambda|`` of a wheel mode that decays at up to 1000 1/s
+#: (70 times the paper robot's) is 1e-3, where RK4's error per step (``|h lambda|^5 / 120``) is
+#: below float64 round-off: more substeps only cost time.
+MIN_PHYSICS_STEP = 1e-6
 
 #: ``info["termination_reason"]`` for each terminating kernel status.
 TERMINATION_REASONS = {
@@ -39,11 +55,13 @@ class SimulationConfig:
     :param control_period: time between two actions, s (the torque is held in between). The
         default, 10 ms, is the period of a typical embedded wheel-speed loop and gives RL agents
         episodes of 3000 decisions for the paper's 30 s; use 0.001 for a 1 kHz loop closest to the
-        paper's continuous-time runs.
+        paper's continuous-time runs. At least :data:`MIN_CONTROL_PERIOD` (1e-5 s); at most what
+        RK4 integrates stably (checked with the robot, see :class:`BatchSimulator`).
     :param physics_substeps: RK4 steps per control period. The default, 1, keeps a whole
         ``paper`` episode within 1e-6 m of a solution with 1e-5 s physics steps (see
         ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
-        14 1/s, far inside RK4's stability region at 10 ms.
+        14 1/s, far inside RK4's stability region at 10 ms. At most as many as keep the physics
+        step ``control_period / physics_substeps`` at or above :data:`MIN_PHYSICS_STEP` (1e-6 s).
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
@@ -77,6 +95,19 @@ class SimulationConfig:
         for name in ("reward_effort_weight", "reward_rate_weight"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.control_period < MIN_CONTROL_PERIOD:
+            raise ValueError(
+                f"control_period must be >= {MIN_CONTROL_PERIOD} s (100 kHz, the finest period the "
+                f"integrator is checked at), got {self.control_period!r}"
+            )
+        most = math.floor(self.control_period / MIN_PHYSICS_STEP * (1.0 + 1e-12))  # not a rounding miss
+        if self.physics_substeps > most:
+            raise ValueError(
+                f"physics_substeps={self.physics_substeps} makes the physics step "
+                f"{self.physics_step:.6g} s; it must be >= {MIN_PHYSICS_STEP} s, below which RK4's "
+                f"error is under float64 round-off (at most {most} substeps at control_period="
+                f"{self.control_period})"
+            )
 
     @property
     def physics_step(self) -> float:

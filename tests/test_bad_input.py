@@ -53,6 +53,26 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
         ({"trajectory": {"name": "square", "side": 0.0}}, "square.side must be > 0"),
         ({"disturbances": "earthquake"}, "unknown disturbance 'earthquake'"),
         ({"disturbances": [{"name": "step", "wheels": [5]}]}, "wheels"),
+        ({"disturbances": [{"name": "step", "wheels": [True]}]}, r"wheels must be distinct wheel numbers"),
+        ({"disturbances": [{"name": "step", "wheels": 5}]}, r"step.wheels must be 'all' or a list.*got 5"),
+        ({"disturbances": [{"name": "sine", "amplitude": float("inf")}]}, "sine.amplitude must be finite"),
+        ({"disturbances": [{"name": "step", "amplitude": -float("inf")}]}, "step.amplitude must be finite"),
+        (
+            {"disturbances": [{"name": "white_noise", "std": [0.0, float("inf")]}]},
+            "white_noise.std must be finite",
+        ),
+        (
+            {"disturbances": [{"name": "impulse", "amplitude": float("inf")}]},
+            "impulse.amplitude must be finite",
+        ),
+        ({"disturbances": [{"name": "step", "start": float("inf")}]}, "step.start must be finite"),
+        ({"disturbances": [{"name": "sine", "start": 16.0, "end": 10.0}]}, r"needs start < end.*start=16"),
+        ({"disturbances": [{"name": "sine", "start": 10.0, "end": 10.0}]}, r"needs start < end"),
+        (
+            {"disturbances": [{"name": "step", "start": [5.0, 15.0], "end": [12.0, 20.0]}]},
+            r"needs start < end",
+        ),
+        ({"disturbances": [{"name": "impulse", "duration": 0.0}]}, "impulse.duration must be > 0"),
         ({"disturbances": [{"name": "white_noise", "std": -1.0}]}, "white_noise.std must be >= 0"),
         ({"disturbances": [{"name": "sine", "amplitude": [3.0, 1.0]}]}, "low > high"),
         ({"robot": {"mass": -98.0}}, "mass must be > 0"),
@@ -70,6 +90,9 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
         ({"control_period": float("nan")}, "control_period must be finite"),
         ({"physics_substeps": 0}, "physics_substeps must be >= 1"),
         ({"physics_substeps": 1.5}, "physics_substeps must be a whole number"),
+        ({"control_period": 1e-9}, r"control_period must be >= 1e-05 s"),
+        ({"physics_substeps": 10**7}, r"physics step 1e-09 s; it must be >= 1e-06 s.*at most 10000 substeps"),
+        ({"control_period": 1e-4, "physics_substeps": 101}, r"at most 100 substeps"),
         ({"control_period": 0.25}, "cannot be integrated stably"),
         ({"scenario": "randomized", "control_period": 0.06}, "cannot be integrated stably"),
         ({"error_bound": 0.0}, "error_bound must be > 0"),
@@ -80,6 +103,23 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
 def test_bad_configuration_is_rejected_at_construction(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         gym.make("MecanumTrack-v0", **kwargs)
+
+
+def test_disturbance_windows_and_bounds_that_do_act_are_accepted() -> None:
+    """The bounds reject only what never acts or cannot be integrated: their edges are accepted."""
+    env = MecanumTrackEnv(
+        disturbances=[
+            {"name": "sine", "start": [5.0, 15.0], "end": [15.0, 25.0]},  # touching ranges
+            {"name": "step", "wheels": [1, 3], "end": float("inf")},
+            {"name": "impulse", "duration": 1e-3},
+        ],
+        control_period=1e-5,
+        physics_substeps=10,
+        duration=0.01,
+    )
+    assert env.scenario.disturbances[1].wheels == (1, 3)
+    assert env.config.physics_step == pytest.approx(1e-6)
+    MecanumTrackEnv(physics_substeps=10_000)  # 1e-6 s at the default 10 ms
 
 
 def test_unknown_render_mode() -> None:
@@ -94,6 +134,9 @@ def test_unstable_step_message_says_what_would_work() -> None:
 
 
 def test_bad_reset_options(env: MecanumTrackEnv) -> None:
+    for options in ("x", ["initial_pose"], 3):
+        with pytest.raises(ValueError, match=r"reset options must be a dict \(or None\), got"):
+            env.reset(options=options)
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(options={"start": [0, 0, 0]})
     with pytest.raises(ValueError, match="initial_pose"):
