@@ -27,12 +27,6 @@ from mecanum_gym.vector_env import MecanumTrackVectorEnv
 
 __all__ = ["NativeVecEnv", "make_native_vec_env"]
 
-#: Attributes whose single-env meaning is the vector env's ``single_*`` counterpart.
-_SINGLE_ATTRIBUTES = {
-    "observation_space": "single_observation_space",
-    "action_space": "single_action_space",
-}
-
 
 class NativeVecEnv(VecEnv):
     """SB3 ``VecEnv`` over a :class:`~mecanum_gym.vector_env.MecanumTrackVectorEnv`.
@@ -124,14 +118,14 @@ class NativeVecEnv(VecEnv):
         return chosen
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """An attribute shared by every robot, read from the vector env, once per index.
+        """The robots' values of an attribute, by ``MecanumTrackVectorEnv.get_attr``.
 
         ``observation_space`` and ``action_space`` are one robot's spaces, as for a single env.
 
         :raises AttributeError: the vector env has no such attribute.
         """
-        value = getattr(self.venv, _SINGLE_ATTRIBUTES.get(attr_name, attr_name))
-        return [value for _ in self._indices(indices)]
+        values = self.venv.get_attr(attr_name)
+        return [values[i] for i in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Not supported: the robots share one scenario and configuration.

@@ -16,11 +16,17 @@ __version__ = "0.1.0"
 
 ENV_ID = "MecanumTrack-v0"
 
+#: The registered ``max_episode_steps``: the default episode, the ``paper`` scenario's 30 s at the
+#: default 10 ms control period. ``gym.make`` and ``gym.make_vec`` apply it; the env also truncates
+#: at its own ``duration / control_period``, and the earlier of the two ends an episode.
+MAX_EPISODE_STEPS = 3000
+
 if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="mecanum_gym.env:MecanumTrackEnv",
         vector_entry_point="mecanum_gym.vector_env:MecanumTrackVectorEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
     )
 
 _LAZY = {
@@ -39,7 +45,7 @@ _LAZY = {
     "EvaluationResult": "mecanum_gym.evaluation",
 }
 
-__all__ = ["ENV_ID", "__version__", *_LAZY]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:

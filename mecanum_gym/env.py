@@ -122,6 +122,16 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     - Termination: the true position error exceeds ``error_bound`` (3 m), or the state stops being
       finite (the last finite state is kept); ``info["termination_reason"]`` says which.
 
+    The registration sets ``max_episode_steps=3000``, the length of the default episode, so
+    ``gym.make`` adds a ``TimeLimit`` of 3000 steps (and ``TimeAwareObservation`` works) while the
+    env truncates at ``duration / control_period`` steps by itself: the earlier of the two ends the
+    episode. A shorter episode (``duration=15``) ends by the env's own truncation; for a longer one
+    (``control_period=0.001`` gives 30000 steps) pass ``max_episode_steps`` to ``gym.make`` (or
+    ``-1`` for no ``TimeLimit``). The vector env takes ``max_episode_steps`` the same way.
+
+    ``step()`` before the first ``reset()`` raises ``gymnasium.error.ResetNeeded``; ``step()`` after
+    the episode ended warns once and goes on simulating (undefined behaviour, as in Gymnasium).
+
     ## Info
 
     At reset and every step, physical units, float64: ``time`` (s), ``pose`` (x, y, phi),
@@ -182,12 +192,16 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
         }
         self._action = np.zeros((1, 4))
         self._renderer: Any = None
+        self._has_reset = False
+        self._steps_past_end: int | None = None  # None while the episode runs
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         self.sim.load([0], [self.scenario.draw(self.np_random, options)])
+        self._has_reset = True
+        self._steps_past_end = None
         info = self.sim.info(0)
         if self.render_mode is not None:
             if self._renderer is None:
@@ -202,6 +216,8 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if not self._has_reset:
+            raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
         action = np.asarray(action)
         if action.shape != (4,):
             raise ValueError(
@@ -211,6 +227,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             raise ValueError(f"action must be real numbers, got dtype {action.dtype}")
         self._action[0] = action
         self.sim.step(self._action)
+        self._count_steps_past_end()
         info = self.sim.info(0)
         if self._renderer is not None:
             self._renderer.record(info)
@@ -223,6 +240,18 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             bool(self.sim.truncated[0]),
             info,
         )
+
+    def _count_steps_past_end(self) -> None:
+        """Warn at the first step after the episode ended (as Gymnasium's classic-control envs do)."""
+        if self._steps_past_end is not None:
+            if self._steps_past_end == 0:
+                gym.logger.warn(
+                    "step() was called after the episode ended (terminated or truncated was True); "
+                    "call reset() to start a new episode: further steps are undefined behaviour"
+                )
+            self._steps_past_end += 1
+        elif self.sim.terminated[0] or self.sim.truncated[0]:
+            self._steps_past_end = 0
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -191,3 +191,81 @@ def test_documented_episode_length_and_presets() -> None:
     assert env.sim.max_steps == 3000
     assert re.search(r"``error_bound`` \(3 m\)", MecanumTrackEnv.__doc__) and env.config.error_bound == 3.0
     assert mecanum_gym.ENV_ID == "MecanumTrack-v0"
+
+
+def test_step_before_the_first_reset_raises_reset_needed() -> None:
+    env = MecanumTrackEnv()
+    with pytest.raises(gym.error.ResetNeeded, match=r"before calling env\.reset"):
+        env.step(np.zeros(4, dtype=np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(4, dtype=np.float32))
+
+
+def test_stepping_past_the_end_warns_once_per_episode() -> None:
+    env = MecanumTrackEnv("nominal", duration=0.03)
+    zero = np.zeros(4, dtype=np.float32)
+    for _ in range(2):
+        env.reset(seed=0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            flags = [env.step(zero)[3] for _ in range(3)]
+            assert flags == [False, False, True] and not caught
+            for _ in range(4):
+                env.step(zero)
+        assert len(caught) == 1 and "after the episode ended" in str(caught[0].message)
+    env = MecanumTrackEnv("paper", error_bound=0.5)
+    env.reset(seed=0)
+    assert env.step(zero)[2]  # terminated at once: the paper starts 1 m away
+    with pytest.warns(UserWarning, match="after the episode ended"):
+        env.step(zero)
+
+
+def test_registration_has_the_default_episode_length() -> None:
+    spec = gym.spec(mecanum_gym.ENV_ID)
+    assert spec.max_episode_steps == mecanum_gym.MAX_EPISODE_STEPS == MecanumTrackEnv().sim.max_steps
+    env = gym.make(mecanum_gym.ENV_ID)
+    assert env.spec.max_episode_steps == 3000
+    assert any(isinstance(w, gym.wrappers.TimeLimit) for w in wrappers_of(env))
+
+
+def wrappers_of(env: gym.Env) -> list[gym.Env]:
+    out = []
+    while isinstance(env, gym.Wrapper):
+        out.append(env)
+        env = env.env
+    return out
+
+
+def episode_length(env: gym.Env) -> int:
+    env.reset(seed=0)
+    zero = np.zeros(4, dtype=np.float32)
+    for step in range(1, 100_000):
+        _, _, terminated, truncated, _ = env.step(zero)
+        if terminated or truncated:
+            return step
+    raise AssertionError("no episode end")
+
+
+def test_the_earlier_of_time_limit_and_own_truncation_ends_the_episode() -> None:
+    kwargs = {"scenario": "nominal", "control_period": 0.001}  # 30000 steps of its own
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, **kwargs)) == 3000  # the TimeLimit wins
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=30_000, **kwargs)) == 30_000
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=-1, **kwargs)) == 30_000
+    short = {"scenario": "nominal", "duration": 0.5}
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, **short)) == 50  # the env's own wins
+
+
+def test_time_aware_observation_counts_to_the_registered_length() -> None:
+    env = gym.wrappers.TimeAwareObservation(gym.make(mecanum_gym.ENV_ID, scenario="nominal"))
+    assert env.observation_space.shape == (16,)
+    obs, _ = env.reset(seed=0)
+    assert obs[-1] == 0.0
+    zero = np.zeros(4, dtype=np.float32)
+    for step in range(1, 3001):
+        obs, _, terminated, truncated, _ = env.step(zero)
+        assert obs[-1] == step and obs in env.observation_space
+    assert truncated and not terminated
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")
+        check_env(gym.wrappers.TimeAwareObservation(gym.make(mecanum_gym.ENV_ID)), skip_render_check=True)

@@ -102,3 +102,101 @@ def test_vector_env_rejects_bad_actions_and_render_modes() -> None:
         MecanumTrackVectorEnv(2, render_mode="rgb_array")
     with pytest.raises(ValueError, match="seed list"):
         env.reset(seed=[1, 2, 3])
+
+
+def test_step_before_reset_raises_reset_needed_as_sync_does() -> None:
+    native, sync = make_pair(3)
+    for env in (native, sync):
+        with pytest.raises(gym.error.ResetNeeded):
+            env.step(np.zeros((3, 4), dtype=np.float32))
+    # A first reset of some robots only (SyncVectorEnv cannot batch the others' missing observations).
+    native.reset(seed=0, options={"reset_mask": np.array([True, False, True])})
+    with pytest.raises(gym.error.ResetNeeded, match=r"robots \[1\] were never reset"):
+        native.step(np.zeros((3, 4), dtype=np.float32))
+    native.reset(options={"reset_mask": np.array([False, True, False])})
+    native.step(np.zeros((3, 4), dtype=np.float32))
+
+
+def test_np_random_seed_is_per_robot_as_in_sync() -> None:
+    native, sync = make_pair(4)
+    for env in (native, sync):
+        env.reset(seed=42)
+        assert env.np_random_seed == (42, 43, 44, 45)
+        env.reset()  # an unseeded reset keeps the seeds
+        assert env.np_random_seed == (42, 43, 44, 45)
+        env.reset(seed=[7, None, 9, None])
+        assert env.np_random_seed == (7, 43, 9, 45)
+        assert len(env.np_random) == 4 and all(isinstance(g, np.random.Generator) for g in env.np_random)
+    fresh = MecanumTrackVectorEnv(3)
+    seeds = fresh.np_random_seed  # drawn on first access, as Env.np_random_seed
+    assert len(set(seeds)) == 3 and all(isinstance(s, int) and s >= 0 for s in seeds)
+    assert fresh.np_random_seed == seeds
+
+
+def test_get_attr_set_attr_and_call_as_sync() -> None:
+    native, sync = make_pair(3, scenario="heavy_payload")
+    native.reset(seed=0)
+    sync.reset(seed=0)
+    for name in ("torque_limit", "control_period", "nominal_robot", "observation_space", "action_space"):
+        assert native.get_attr(name) == sync.get_attr(name), name
+        assert native.call(name) == sync.call(name), name
+    assert native.get_attr("np_random_seed") == sync.get_attr("np_random_seed") == (0, 1, 2)
+    for env in (native, sync):
+        env.set_attr("label", ["a", "b", "c"])
+        assert env.get_attr("label") == ("a", "b", "c")
+        env.set_attr("label", "z")
+        assert env.call("label") == ("z", "z", "z")
+        env.set_attr("scale", [lambda k, i=i: i * k for i in range(3)])
+        assert env.call("scale", 10) == (0, 10, 20)
+        with pytest.raises(ValueError, match="length equal to the number of environments"):
+            env.set_attr("label", ["a", "b"])
+        with pytest.raises(AttributeError):
+            env.get_attr("no_such_attribute")
+    # Each robot's generator can be replaced, and the replacement drives its next episode.
+    generators = [np.random.default_rng(5) for _ in range(3)]
+    native.set_attr("np_random", generators)
+    sync.set_attr("np_random", [np.random.default_rng(5) for _ in range(3)])
+    assert native.np_random_seed == sync.np_random_seed == (-1, -1, -1)
+    np.testing.assert_array_equal(native.reset()[0], sync.reset()[0])
+    with pytest.raises(NotImplementedError, match="share one scenario"):
+        native.set_attr("torque_limit", 5.0)
+    with pytest.raises(NotImplementedError, match="rows of one batch"):
+        native.call("reset")
+
+
+def test_reset_mask_and_action_errors_have_sync_types_and_messages() -> None:
+    native, sync = make_pair(3)
+    native.reset(seed=0)
+    sync.reset(seed=0)
+    cases = [
+        ([True, False, True], TypeError, "must be a numpy array"),
+        (np.array([1, 0, 1]), TypeError, "must have `dtype=np.bool_`, got int64"),
+        (np.array([True]), ValueError, r"must have shape `\(3,\)`, got \(1,\)"),
+        (np.array([False, False, False]), ValueError, "at least one True value"),
+    ]
+    for mask, error, message in cases:
+        for env in (native, sync):
+            with pytest.raises(error, match=message):
+                env.reset(options={"reset_mask": mask})
+    for env in (native, sync):
+        with pytest.raises(TypeError):
+            env.step(0)
+        with pytest.raises(ValueError):
+            env.step(np.zeros((2, 4), dtype=np.float32))
+        with pytest.raises(ValueError, match="reset options must be a dict"):
+            env.reset(options="x")
+
+
+def test_max_episode_steps_truncates_as_the_time_limit_of_sync() -> None:
+    native, sync = make_pair(2, scenario="nominal", max_episode_steps=5)
+    assert native.unwrapped.max_episode_steps == 5
+    for env in (native, sync):
+        env.reset(seed=0)
+        truncations = [env.step(np.zeros((2, 4), dtype=np.float32))[3].tolist() for _ in range(6)]
+        assert truncations == [[False, False]] * 4 + [[True, True], [False, False]]
+    assert gym.make_vec("MecanumTrack-v0", num_envs=2).unwrapped.max_episode_steps == 3000
+    assert MecanumTrackVectorEnv(2, max_episode_steps=-1).max_episode_steps is None
+    with pytest.raises(TypeError, match="max_episode_steps must be an int"):
+        MecanumTrackVectorEnv(2, max_episode_steps=5.0)
+    with pytest.raises(ValueError, match="max_episode_steps must be positive"):
+        MecanumTrackVectorEnv(2, max_episode_steps=0)
