@@ -151,7 +151,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | reward_heading_scale   | 0.1        | ``sigma_phi``, rad                                   |
     | reward_effort_weight   | 0.05       | ``c_u``                                              |
     | reward_rate_weight     | 0.0        | ``c_du``                                             |
-    | render_mode            | None       | ``"rgb_array"`` or ``"human"``                       |
+    | render_mode            | None       | ``"rgb_array"`` or ``"human"`` (pygame, see below)   |
 
     Any field of ``mecanum_gym.Scenario`` (``trajectory``, ``disturbances``, ``uncertainty``,
     ``sensor_noise``, ``robot``, ``torque_limit``, ``duration``, ``initial_offset``,
@@ -161,8 +161,14 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     import gymnasium as gym
     import mecanum_gym
     env = gym.make("MecanumTrack-v0", scenario="paper", trajectory="figure_eight",
-                   uncertainty={"mass": 1.5}, control_period=0.001)
+                   uncertainty={"mass": 1.5}, control_period=0.001, max_episode_steps=30_000)
     ```
+
+    Rendering uses pygame (the extra ``render``: ``pip install "mecanum-track[render]"``), as
+    Gymnasium's classic-control envs do: ``"rgb_array"`` returns a ``(400, 400, 3)`` uint8 top
+    view and needs no display; ``"human"`` shows it in a window at ``metadata["render_fps"]``
+    and, where pygame cannot open a window, raises ``pygame.error`` naming the ways out.
+    ``mecanum_gym.rendering`` describes the picture.
 
     ## Version History
 
@@ -262,11 +268,10 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             return None
         if self._renderer is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        frame = self._renderer.frame()
         if self.render_mode == "human":
-            self._renderer.show(frame, self.metadata["render_fps"])
+            self._renderer.show(self.metadata["render_fps"])
             return None
-        return frame
+        return self._renderer.frame()
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -1,6 +1,7 @@
-"""Top-view frames of ``MecanumTrack-v0``, drawn with numpy alone.
+"""Top-view frames of ``MecanumTrack-v0``, drawn with pygame as Gymnasium's classic-control envs do.
 
-The picture is the world frame seen from above (x to the right, y up, equal axes, metres):
+pygame is the optional extra ``render`` (``pip install "mecanum-track[render]"``). The picture is
+the world frame seen from above (x to the right, y up, equal axes, metres):
 
 - a light grid (0.5 m, or 1 m, 2 m... when the lines would come closer than 20 pixels);
 - the reference points recorded so far (light blue) and the robot's path so far (orange);
@@ -34,13 +35,19 @@ The wheels are numbered counter-clockwise from the front right.
 The view holds the scenario's reference path at the env's control instants (for a trajectory with
 drawn parameters, that of a fixed draw: a guess of where the episode goes) and every recorded pose
 and reference point, with a margin of the robot's half diagonal plus 0.3 m, rounded outwards to
-whole metres. It never shrinks within an episode and changes only when a point leaves it, so a
-frame depends on the records alone, not on which earlier frames were drawn.
+whole metres. It never shrinks within an episode and changes only when a point leaves it; every
+frame is drawn anew from the records, so it depends on them alone.
+
+``rgb_array`` frames are drawn on an off-screen surface and need no display. ``human`` opens a
+pygame window (``pygame.display``); where no video device can be opened, it raises
+``pygame.error`` as pygame does for Gymnasium's classic-control envs, with a message that names
+the ways out (a display, ``SDL_VIDEODRIVER=dummy`` for a window nobody sees, ``rgb_array``).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from typing import Any
 
@@ -52,153 +59,49 @@ from mecanum_gym.robot import body_to_world
 from mecanum_gym.scenarios import Scenario
 from mecanum_gym.simulator import SimulationConfig
 
-__all__ = [
-    "COLOURS",
-    "DIGIT_GLYPHS",
-    "WHEEL_CORNERS",
-    "Renderer",
-    "draw_polyline",
-    "fill_convex_polygon",
-    "fill_disc",
-    "stamp_glyph",
-]
+__all__ = ["COLOURS", "WHEEL_CORNERS", "Renderer", "import_pygame"]
 
 #: Wheel ``i + 1``'s centre in the robot frame, in units of ``(W, L)`` (see the module docstring).
 WHEEL_CORNERS: NDArray[np.float64] = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 #: RGB colour of each element of the picture.
-COLOURS: dict[str, NDArray[np.uint8]] = {
-    name: np.array(rgb, dtype=np.uint8)
-    for name, rgb in {
-        "background": (255, 255, 255),
-        "grid": (226, 226, 226),
-        "reference_path": (150, 185, 235),
-        "robot_path": (235, 125, 35),
-        "body": (70, 110, 170),
-        "wheel": (35, 35, 35),
-        "torque_forward": (225, 40, 30),
-        "torque_backward": (40, 110, 240),
-        "digit": (250, 235, 160),
-        "heading": (150, 20, 20),
-        "reference": (30, 150, 60),
-        "disturbance": (245, 160, 0),
-    }.items()
+COLOURS: dict[str, tuple[int, int, int]] = {
+    "background": (255, 255, 255),
+    "grid": (226, 226, 226),
+    "reference_path": (150, 185, 235),
+    "robot_path": (235, 125, 35),
+    "body": (70, 110, 170),
+    "wheel": (35, 35, 35),
+    "torque_forward": (225, 40, 30),
+    "torque_backward": (40, 110, 240),
+    "digit": (250, 235, 160),
+    "heading": (150, 20, 20),
+    "reference": (30, 150, 60),
+    "disturbance": (245, 160, 0),
 }
-
-#: 3 x 5 bitmaps of the wheel numbers 1 to 4 (row 0 at the top).
-DIGIT_GLYPHS: NDArray[np.bool_] = np.array(
-    [
-        [[0, 1, 0], [1, 1, 0], [0, 1, 0], [0, 1, 0], [1, 1, 1]],
-        [[1, 1, 1], [0, 0, 1], [1, 1, 1], [1, 0, 0], [1, 1, 1]],
-        [[1, 1, 1], [0, 0, 1], [1, 1, 1], [0, 0, 1], [1, 1, 1]],
-        [[1, 0, 1], [1, 0, 1], [1, 1, 1], [0, 0, 1], [0, 0, 1]],
-    ],
-    dtype=bool,
-)
 
 _VIEW_MARGIN = 0.3  # m beyond the robot's half diagonal
 _VIEW_QUANTUM = 1.0  # m, the view's bounds are multiples of it
 _MIN_GRID_PIXELS = 20.0
-_TRAIL_RADIUS = 1.0  # pixels: a trail is about 3 pixels wide
+_TRAIL_WIDTH = 3  # pixels
 _BORDER_PIXELS = 4
-_NON_INTERACTIVE_BACKENDS = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
-
-Target = NDArray[np.uint8] | NDArray[np.bool_]
+_BOX = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 
-def _clip_box(target: Target, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> tuple[int, int, int, int]:
-    """Pixel index box ``(c0, c1, r0, r1)`` covering ``[lo, hi]`` (col, row), clipped to the target."""
-    height, width = target.shape[:2]
-    c0, r0 = max(0, math.floor(lo[0])), max(0, math.floor(lo[1]))
-    c1, r1 = min(width, math.ceil(hi[0]) + 1), min(height, math.ceil(hi[1]) + 1)
-    return c0, c1, r0, r1
+def import_pygame() -> Any:
+    """The ``pygame`` module.
 
-
-def fill_convex_polygon(target: Target, vertices: NDArray[np.float64], value: Any) -> None:
-    """Set the pixels whose centres lie in a convex polygon.
-
-    :param target: ``(H, W, 3)`` image or ``(H, W)`` mask, changed in place.
-    :param vertices: ``(n, 2)`` corners (column, row) in pixels, in either winding order.
-    :param value: the colour (or ``True`` for a mask).
+    :raises gymnasium.error.DependencyNotInstalled: pygame is not installed.
     """
-    c0, c1, r0, r1 = _clip_box(target, vertices.min(axis=0), vertices.max(axis=0))
-    if c0 >= c1 or r0 >= r1:
-        return
-    cols = np.arange(c0, c1) + 0.5
-    rows = np.arange(r0, r1)[:, None] + 0.5
-    following = np.concatenate([vertices[1:], vertices[:1]])
-    edges = following - vertices
-    twice_area = np.sum(vertices[:, 0] * following[:, 1] - following[:, 0] * vertices[:, 1])
-    winding = 1.0 if twice_area >= 0.0 else -1.0
-    inside = np.ones((r1 - r0, c1 - c0), dtype=bool)
-    for (x0, y0), (ex, ey) in zip(vertices, edges, strict=True):
-        inside &= winding * (ex * (rows - y0) - ey * (cols - x0)) >= 0.0
-    target[r0:r1, c0:c1][inside] = value
-
-
-def fill_disc(
-    target: Target, centre: NDArray[np.float64], radius: float, value: Any, inner_radius: float = 0.0
-) -> None:
-    """Set the pixels whose centres lie within ``radius`` of ``centre`` (and beyond ``inner_radius``).
-
-    :param target: ``(H, W, 3)`` image or ``(H, W)`` mask, changed in place.
-    :param centre: (column, row) in pixels.
-    :param radius: outer radius, pixels.
-    :param value: the colour (or ``True`` for a mask).
-    :param inner_radius: a ring's inner radius, pixels (0: a full disc).
-    """
-    c0, c1, r0, r1 = _clip_box(target, centre - radius, centre + radius)
-    if c0 >= c1 or r0 >= r1:
-        return
-    dx = np.arange(c0, c1) + 0.5 - centre[0]
-    dy = np.arange(r0, r1)[:, None] + 0.5 - centre[1]
-    d2 = dx**2 + dy**2
-    target[r0:r1, c0:c1][(d2 <= radius**2) & (d2 >= inner_radius**2)] = value
-
-
-def draw_polyline(target: Target, points: NDArray[np.float64], radius: float, value: Any) -> None:
-    """Draw a thick polyline by stamping a disc every half pixel along it.
-
-    The pixels set depend on each segment alone, so drawing a polyline in pieces that share their
-    end points sets the same pixels as drawing it at once.
-
-    :param target: ``(H, W, 3)`` image or ``(H, W)`` mask, changed in place.
-    :param points: ``(n, 2)`` vertices (column, row) in pixels, ``n >= 1``.
-    :param radius: half the line width, pixels.
-    :param value: the colour (or ``True`` for a mask).
-    """
-    steps = np.diff(points, axis=0)
-    counts = np.maximum(1, np.ceil(2.0 * np.hypot(steps[:, 0], steps[:, 1]))).astype(np.int64)
-    segment = np.repeat(np.arange(len(steps)), counts)
-    fraction = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)) / counts[segment]
-    samples = np.vstack([points[segment] + fraction[:, None] * steps[segment], points[-1:]])
-    span = math.floor(radius)
-    offsets = np.array(
-        [
-            (dc, dr)
-            for dr in range(-span, span + 1)
-            for dc in range(-span, span + 1)
-            if dc * dc + dr * dr <= radius**2
-        ]
-    )
-    pixels = (np.floor(samples).astype(np.int64)[:, None, :] + offsets[None, :, :]).reshape(-1, 2)
-    height, width = target.shape[:2]
-    keep = (pixels[:, 0] >= 0) & (pixels[:, 0] < width) & (pixels[:, 1] >= 0) & (pixels[:, 1] < height)
-    target[pixels[keep, 1], pixels[keep, 0]] = value
-
-
-def stamp_glyph(
-    target: Target, glyph: NDArray[np.bool_], centre: NDArray[np.float64], cell: int, value: Any
-) -> None:
-    """Draw a bitmap, each of its cells ``cell x cell`` pixels, centred at ``centre`` (column, row)."""
-    mask = np.kron(glyph, np.ones((cell, cell), dtype=bool))
-    height, width = target.shape[:2]
-    top = round(centre[1] - mask.shape[0] / 2)
-    left = round(centre[0] - mask.shape[1] / 2)
-    r0, r1 = max(0, top), min(height, top + mask.shape[0])
-    c0, c1 = max(0, left), min(width, left + mask.shape[1])
-    if r0 < r1 and c0 < c1:
-        target[r0:r1, c0:c1][mask[r0 - top : r1 - top, c0 - left : c1 - left]] = value
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    try:
+        import pygame
+        import pygame.gfxdraw
+    except ImportError as error:
+        raise DependencyNotInstalled(
+            'pygame is not installed, run `pip install "mecanum-track[render]"`'
+        ) from error
+    return pygame
 
 
 def _read_info(info: Any) -> tuple[NDArray[np.float64], ...]:
@@ -252,13 +155,9 @@ class Renderer:
         self._reference_xy: list[tuple[float, float]] = []
         self._last: tuple[NDArray[np.float64], ...] | None = None
         self._lo = self._hi = np.zeros(2)
-        self._view: tuple[float, float, float, float] | None = None
-        self._background = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        self._reference_mask = np.zeros((self.height, self.width), dtype=bool)
-        self._robot_mask = np.zeros((self.height, self.width), dtype=bool)
-        self._drawn = 0
-        self._figure: Any = None
-        self._image: Any = None
+        self._fonts: dict[int, Any] = {}
+        self._window: Any = None
+        self._clock: Any = None
 
     def reset(self, info: Mapping[str, Any]) -> None:
         """Start a new episode: forget the paths and record the initial ``info``.
@@ -271,7 +170,6 @@ class Renderer:
         self._reference_xy.clear()
         self._lo = np.minimum(pose[:2], reference[:2])
         self._hi = np.maximum(pose[:2], reference[:2])
-        self._view = None
         self._append(pose, reference, torque, disturbance)
 
     def record(self, info: Mapping[str, Any]) -> None:
@@ -319,129 +217,135 @@ class Renderer:
         row = 0.5 * self.height - (xy[..., 1] - 0.5 * (y_min + y_max)) * scale
         return np.stack([col, row], axis=-1)
 
-    def _to_pixels(self, pose: NDArray[np.float64], body_points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Pixels of points ``(n, 2)`` given in the robot frame at ``pose``, m."""
+    def _to_pixels(
+        self, pose: NDArray[np.float64], body_points: NDArray[np.float64]
+    ) -> list[tuple[int, int]]:
+        """Whole pixels of points ``(n, 2)`` given in the robot frame at ``pose``, m."""
         rotation = body_to_world(pose[2])[:2, :2]
-        return self.world_to_pixel(body_points @ rotation.T + pose[:2])
+        pixels = np.round(self.world_to_pixel(body_points @ rotation.T + pose[:2])).astype(int)
+        return [(int(c), int(r)) for c, r in pixels]
 
-    def _rebuild(self, view: tuple[float, float, float, float]) -> None:
-        """Redraw the grid and forget the drawn trails for a new view."""
-        self._view = view
-        self._background[:] = COLOURS["background"]
+    def frame(self) -> NDArray[np.uint8]:
+        """The current picture, a new ``(height, width, 3)`` uint8 RGB array (``rgb_array``).
+
+        :raises gymnasium.error.ResetNeeded: before :meth:`reset`.
+        :raises gymnasium.error.DependencyNotInstalled: pygame is not installed.
+        """
+        pygame = import_pygame()
+        surface = pygame.Surface((self.width, self.height))
+        self._draw(pygame, surface)
+        return np.transpose(np.array(pygame.surfarray.pixels3d(surface)), axes=(1, 0, 2))
+
+    def show(self, fps: float) -> None:
+        """Draw the current picture in a pygame window (``human``).
+
+        It then waits for the next of ``fps`` frames per second, as Gymnasium's classic-control envs.
+
+        :raises ValueError: a non-positive or non-finite ``fps``.
+        :raises gymnasium.error.ResetNeeded: before :meth:`reset`.
+        :raises gymnasium.error.DependencyNotInstalled: pygame is not installed.
+        :raises pygame.error: no window can be opened (no display).
+        """
+        if not (isinstance(fps, (int, float, np.integer, np.floating)) and 0.0 < fps < math.inf):
+            raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+        pygame = import_pygame()
+        if self._last is None:
+            raise ResetNeeded("call Renderer.reset(info) before show(fps)")
+        if self._window is None:
+            try:
+                pygame.display.init()
+                self._window = pygame.display.set_mode((self.width, self.height))
+            except pygame.error as error:
+                raise pygame.error(
+                    f'render_mode="human" needs a display and pygame cannot open one ({error}); set '
+                    "DISPLAY, or SDL_VIDEODRIVER=dummy for a window that is not shown, or use "
+                    'render_mode="rgb_array"'
+                ) from error
+            pygame.display.set_caption("MecanumTrack-v0")
+            self._clock = pygame.time.Clock()
+        self._draw(pygame, self._window)
+        pygame.event.pump()
+        self._clock.tick(fps)
+        pygame.display.flip()
+
+    def close(self) -> None:
+        """Close the window, if one is open."""
+        if self._window is not None:
+            import_pygame().display.quit()
+            self._window = None
+            self._clock = None
+
+    def _draw(self, pygame: Any, surface: Any) -> None:
+        """Draw the picture of the records on ``surface``."""
+        if self._last is None:
+            raise ResetNeeded("call Renderer.reset(info) before drawing a frame")
+        surface.fill(COLOURS["background"])
+        self._draw_grid(pygame, surface)
+        for trail, colour in ((self._reference_xy, "reference_path"), (self._robot_xy, "robot_path")):
+            if len(trail) > 1:
+                points = [tuple(p) for p in np.round(self.world_to_pixel(trail)).astype(int).tolist()]
+                pygame.draw.lines(surface, COLOURS[colour], False, points, _TRAIL_WIDTH)
+        pose, reference, torque, disturbance = self._last
+        self._draw_robot(pygame, surface, pose, torque)
+        self._draw_reference(pygame, surface, reference)
+        if np.any(disturbance != 0.0):
+            rect = pygame.Rect(0, 0, self.width, self.height)
+            pygame.draw.rect(surface, COLOURS["disturbance"], rect, _BORDER_PIXELS)
+
+    def _draw_grid(self, pygame: Any, surface: Any) -> None:
         step = 0.5
         while step * self.scale < _MIN_GRID_PIXELS:
             step *= 2.0
-        x_min, x_max, y_min, y_max = view
+        x_min, x_max, y_min, y_max = self.view
         for x in np.arange(math.floor(x_min / step), math.ceil(x_max / step) + 1) * step:
             col = math.floor(self.world_to_pixel([x, 0.0])[0])
-            if 0 <= col < self.width:
-                self._background[:, col] = COLOURS["grid"]
+            pygame.draw.line(surface, COLOURS["grid"], (col, 0), (col, self.height - 1))
         for y in np.arange(math.floor(y_min / step), math.ceil(y_max / step) + 1) * step:
             row = math.floor(self.world_to_pixel([0.0, y])[1])
-            if 0 <= row < self.height:
-                self._background[row, :] = COLOURS["grid"]
-        self._reference_mask[:] = False
-        self._robot_mask[:] = False
-        self._drawn = 0
+            pygame.draw.line(surface, COLOURS["grid"], (0, row), (self.width - 1, row))
 
-    def frame(self) -> NDArray[np.uint8]:
-        """The current picture, a new ``(height, width, 3)`` uint8 RGB array.
-
-        :raises gymnasium.error.ResetNeeded: before :meth:`reset`.
-        """
-        if self._last is None:
-            raise ResetNeeded("call Renderer.reset(info) before frame()")
-        view = self.view
-        if view != self._view:
-            self._rebuild(view)
-        start = max(0, self._drawn - 1)
-        for mask, trail in ((self._reference_mask, self._reference_xy), (self._robot_mask, self._robot_xy)):
-            draw_polyline(mask, self.world_to_pixel(trail[start:]), _TRAIL_RADIUS, True)
-        self._drawn = len(self._robot_xy)
-        image = self._background.copy()
-        image[self._reference_mask] = COLOURS["reference_path"]
-        image[self._robot_mask] = COLOURS["robot_path"]
-        pose, reference, torque, disturbance = self._last
-        self._draw_robot(image, pose, torque)
-        self._draw_reference(image, reference)
-        if np.any(disturbance != 0.0):
-            b = _BORDER_PIXELS
-            for region in (image[:b], image[-b:], image[:, :b], image[:, -b:]):
-                region[:] = COLOURS["disturbance"]
-        return image
+    def _polygon(self, pygame: Any, surface: Any, points: list[tuple[int, int]], colour: Any) -> None:
+        pygame.gfxdraw.aapolygon(surface, points, colour)
+        pygame.gfxdraw.filled_polygon(surface, points, colour)
 
     def _draw_robot(
-        self, image: NDArray[np.uint8], pose: NDArray[np.float64], torque: NDArray[np.float64]
+        self, pygame: Any, surface: Any, pose: NDArray[np.float64], torque: NDArray[np.float64]
     ) -> None:
         length = self._half_size[1]
         r = self._wheel_radius
-        box = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
-        fill_convex_polygon(image, self._to_pixels(pose, box * self._half_size), COLOURS["body"])
-        cell = max(1, round(0.025 * self.scale))
+        self._polygon(pygame, surface, self._to_pixels(pose, _BOX * self._half_size), COLOURS["body"])
         inner = np.maximum(0.0, np.array([0.5 * r, r]) - 1.0 / self.scale)  # one dark pixel around
         share = np.clip(torque / self._torque_limit, -1.0, 1.0)
-        for corner, glyph, fraction in zip(WHEEL_CORNERS, DIGIT_GLYPHS, share, strict=True):
+        font = self._font(pygame, max(8, round(0.12 * self.scale)))
+        wheel = np.array(COLOURS["wheel"], dtype=float)
+        for number, (corner, fraction) in enumerate(zip(WHEEL_CORNERS, share, strict=True), start=1):
             centre = corner * self._half_size  # a wheel is R wide and 2R long
-            fill_convex_polygon(image, self._to_pixels(pose, centre + box * [0.5 * r, r]), COLOURS["wheel"])
-            tint = COLOURS["torque_forward" if fraction > 0.0 else "torque_backward"]
-            colour = np.round(COLOURS["wheel"] + abs(fraction) * (tint.astype(float) - COLOURS["wheel"]))
-            fill_convex_polygon(image, self._to_pixels(pose, centre + box * inner), colour.astype(np.uint8))
-            label = self._to_pixels(pose, (centre - corner * (r + 0.06))[None, :])[0]  # inboard, on the body
-            stamp_glyph(image, glyph, label, cell, COLOURS["digit"])
+            outline = self._to_pixels(pose, centre + _BOX * [0.5 * r, r])
+            self._polygon(pygame, surface, outline, COLOURS["wheel"])
+            tint = np.array(COLOURS["torque_forward" if fraction > 0.0 else "torque_backward"], dtype=float)
+            colour = tuple(int(c) for c in np.round(wheel + abs(fraction) * (tint - wheel)))
+            self._polygon(pygame, surface, self._to_pixels(pose, centre + _BOX * inner), colour)
+            label = font.render(str(number), False, COLOURS["digit"])
+            at = self._to_pixels(pose, (centre - corner * (r + 0.06))[None, :])[0]  # inboard, on the body
+            surface.blit(label, label.get_rect(center=at))
         # From the centre to 0.25 m beyond the front edge, 5 cm wide, with a 24 cm wide head.
         shaft = np.array([[0.025, 0.0], [0.025, length], [-0.025, length], [-0.025, 0.0]])
         head = np.array([[0.12, length - 0.05], [0.0, length + 0.25], [-0.12, length - 0.05]])
         for part in (shaft, head):
-            fill_convex_polygon(image, self._to_pixels(pose, part), COLOURS["heading"])
+            self._polygon(pygame, surface, self._to_pixels(pose, part), COLOURS["heading"])
 
-    def _draw_reference(self, image: NDArray[np.uint8], reference: NDArray[np.float64]) -> None:
-        centre = self.world_to_pixel(reference[:2])
-        radius = max(3.0, 0.1 * self.scale)
-        fill_disc(image, centre, radius, COLOURS["reference"], inner_radius=radius - 2.0)
+    def _font(self, pygame: Any, size: int) -> Any:
+        """The default font of pygame at ``size`` pixels (cached)."""
+        if not pygame.font.get_init():
+            pygame.font.init()
+            self._fonts.clear()
+        if size not in self._fonts:
+            self._fonts[size] = pygame.font.Font(None, size)
+        return self._fonts[size]
+
+    def _draw_reference(self, pygame: Any, surface: Any, reference: NDArray[np.float64]) -> None:
+        centre = tuple(int(v) for v in np.round(self.world_to_pixel(reference[:2])))
+        radius = max(3, round(0.1 * self.scale))
+        pygame.draw.circle(surface, COLOURS["reference"], centre, radius, 2)
         tick = self._to_pixels(reference, np.array([[0.0, 0.0], [0.0, 0.3]]))
-        draw_polyline(image, tick, _TRAIL_RADIUS, COLOURS["reference"])
-
-    def show(self, frame: NDArray[np.uint8], fps: float) -> None:
-        """Show ``frame`` in a matplotlib window and wait ``1 / fps`` s (``render_mode="human"``).
-
-        :param frame: the picture of :meth:`frame`.
-        :param fps: frames per second, > 0.
-        :raises ValueError: a non-positive or non-finite ``fps``.
-        :raises gymnasium.error.DependencyNotInstalled: matplotlib is not installed.
-        :raises RuntimeError: matplotlib has no interactive backend (no display).
-        """
-        if not (isinstance(fps, (int, float, np.integer, np.floating)) and 0.0 < fps < math.inf):
-            raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
-        if self._figure is None or not self._plt().fignum_exists(self._figure.number):
-            plt = self._plt()
-            backend = str(plt.get_backend()).lower()
-            if backend in _NON_INTERACTIVE_BACKENDS:
-                raise RuntimeError(
-                    f'render_mode="human" needs a display: matplotlib\'s backend is {backend!r}, which '
-                    'cannot open a window (is DISPLAY set?); use render_mode="rgb_array" instead'
-                )
-            self._figure, axes = plt.subplots(figsize=(self.width / 100, self.height / 100), dpi=100)
-            axes.set_axis_off()
-            self._figure.subplots_adjust(0, 0, 1, 1)
-            self._image = axes.imshow(frame, interpolation="nearest")
-            if self._figure.canvas.manager is not None:
-                self._figure.canvas.manager.set_window_title("MecanumTrack-v0")
-        self._image.set_data(frame)
-        self._plt().pause(1.0 / fps)
-
-    @staticmethod
-    def _plt() -> Any:
-        try:
-            import matplotlib.pyplot as plt
-        except ImportError as error:
-            raise DependencyNotInstalled(
-                'render_mode="human" needs matplotlib: pip install matplotlib (or mecanum-track[plots])'
-            ) from error
-        return plt
-
-    def close(self) -> None:
-        """Close the window, if one is open."""
-        if self._figure is not None:
-            self._plt().close(self._figure)
-            self._figure = None
-            self._image = None
+        pygame.draw.line(surface, COLOURS["reference"], tick[0], tick[1], 2)

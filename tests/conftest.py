@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,9 @@ from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.metrics import EpisodeRecorder
 from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
+
+# pygame's windows open on SDL's dummy video driver: a display for the tests of render_mode="human".
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 
 def wheel_speed_loop(

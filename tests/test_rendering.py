@@ -1,22 +1,17 @@
 import math
+import os
+import subprocess
 import sys
 import warnings
 
 import gymnasium as gym
 import numpy as np
+import pygame
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mecanum_gym  # noqa: F401  (registers MecanumTrack-v0)
-from mecanum_gym.rendering import (
-    COLOURS,
-    DIGIT_GLYPHS,
-    WHEEL_CORNERS,
-    Renderer,
-    draw_polyline,
-    fill_convex_polygon,
-    fill_disc,
-)
+from mecanum_gym.rendering import COLOURS, WHEEL_CORNERS, Renderer, import_pygame
 from mecanum_gym.robot import inverse_kinematics_matrix
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import SimulationConfig
@@ -59,50 +54,6 @@ def rotation(phi: float) -> np.ndarray:
     return np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
 
 
-# --- rasteriser against geometry -----------------------------------------------------------------
-
-
-def test_polygon_fills_the_pixels_whose_centres_are_inside():
-    mask = np.zeros((60, 60), dtype=bool)
-    fill_convex_polygon(mask, np.array([[10.0, 20.0], [30.0, 20.0], [30.0, 25.0], [10.0, 25.0]]), True)
-    expected = np.zeros_like(mask)
-    expected[20:25, 10:30] = True
-    assert np.array_equal(mask, expected)
-    # Clockwise winding and a rotated square: the count is the area up to the boundary pixels.
-    mask[:] = False
-    square = np.array([[30.0, 10.0], [50.0, 30.0], [30.0, 50.0], [10.0, 30.0]])  # side 20 sqrt(2)
-    fill_convex_polygon(mask, square, True)
-    assert abs(mask.sum() - 800.0) <= 4 * 20 * math.sqrt(2) * 0.5
-
-
-def test_disc_and_ring_areas_and_clipping():
-    mask = np.zeros((100, 100), dtype=bool)
-    fill_disc(mask, np.array([50.0, 50.0]), 20.0, True)
-    assert abs(mask.sum() - math.pi * 400) < 2 * math.pi * 20 * 0.5
-    mask[:] = False
-    fill_disc(mask, np.array([50.0, 50.0]), 20.0, True, inner_radius=15.0)
-    assert abs(mask.sum() - math.pi * (400 - 225)) < 2 * math.pi * 35 * 0.5
-    assert not mask[50, 50]
-    mask[:] = False
-    fill_disc(mask, np.array([0.0, 0.0]), 10.0, True)  # a quarter lies in the frame
-    assert abs(mask.sum() - math.pi * 100 / 4) < math.pi * 10 * 0.5 + 20
-
-
-def test_polyline_is_a_thick_line_and_pieces_draw_the_same_pixels():
-    mask = np.zeros((100, 100), dtype=bool)
-    draw_polyline(mask, np.array([[10.2, 50.5], [60.7, 50.5]]), 1.0, True)
-    expected = np.zeros_like(mask)
-    expected[50, 9:62] = True  # the disc of radius 1 is a plus: one pixel beyond each end
-    expected[49, 10:61] = expected[51, 10:61] = True
-    assert np.array_equal(mask, expected)
-    points = np.array([[5.0, 5.0], [40.3, 12.0], [70.0, 80.5], [20.0, 90.0], [20.0, 90.0]])
-    whole, pieces = np.zeros_like(mask), np.zeros_like(mask)
-    draw_polyline(whole, points, 1.0, True)
-    draw_polyline(pieces, points[:3], 1.0, True)
-    draw_polyline(pieces, points[2:], 1.0, True)
-    assert np.array_equal(whole, pieces)
-
-
 # --- the frame -----------------------------------------------------------------------------------
 
 
@@ -124,17 +75,29 @@ def test_env_frame_shape_dtype_and_passive_checker_silent():
     assert renderer.frame().shape == (200, 300, 3)
 
 
-def test_check_env_silent_with_rgb_array(monkeypatch):
-    # check_env also builds a "human" env from the spec; on a machine without a display, let the
-    # window code run on matplotlib's Agg canvas by reporting an interactive backend.
-    import matplotlib.pyplot as plt
+def test_check_env_with_its_render_check_passes_silently():
+    # check_env also makes a "human" env from the spec: the test suite's SDL_VIDEODRIVER=dummy
+    # (conftest.py) stands for a display.
+    assert os.environ["SDL_VIDEODRIVER"] == "dummy"
+    for mode in (None, "rgb_array", "human"):
+        env = gym.make("MecanumTrack-v0", render_mode=mode)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped)
+        env.close()
 
-    monkeypatch.setattr(plt, "get_backend", lambda: "tkagg")
-    env = gym.make("MecanumTrack-v0", render_mode="rgb_array")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(env.unwrapped)
-    env.close()
+
+def test_same_seed_same_frames_bit_for_bit():
+    frames = []
+    for _ in range(2):
+        env = gym.make("MecanumTrack-v0", scenario="randomized", render_mode="rgb_array")
+        env.reset(seed=9)
+        actions = np.random.default_rng(0).uniform(-1, 1, (60, 4)).astype(np.float32)
+        frames.append([env.render()] + [env.step(a) and env.render() for a in actions])
+        env.close()
+    for a, b in zip(*frames, strict=True):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(frames[0][0], frames[0][-1])  # the robot moved in the picture
 
 
 def test_body_is_where_the_robot_is_and_moves_by_the_scale():
@@ -145,7 +108,11 @@ def test_body_is_where_the_robot_is_and_moves_by_the_scale():
     # The body's pixel area is its 2W x 2L rectangle less the wheels, numbers and arrow over it.
     body_area = 4 * ROBOT.half_width * ROBOT.half_length * PAPER_SCALE**2
     assert 0.8 * body_area < len(a) < body_area
-    assert np.allclose(a.mean(axis=0), paper_pixel(0.3, 0.2), atol=1.5)
+    # The arrow covers the front half: the middle of the body's extent is the robot's position.
+    middle = 0.5 * (a.min(axis=0) + a.max(axis=0))
+    assert np.allclose(middle, paper_pixel(0.3, 0.2), atol=1.0)
+    extent = a.max(axis=0) - a.min(axis=0) + 1.0
+    assert np.allclose(extent, 2 * np.array([ROBOT.half_width, ROBOT.half_length]) * PAPER_SCALE, atol=2.0)
     b = pixels_of(render_one([0.3 + 0.6, 0.2 - 0.45, 0.0], renderer), "body")
     assert renderer.view == (-3.0, 3.0, -3.0, 3.0)
     shift = b.mean(axis=0) - a.mean(axis=0)
@@ -223,19 +190,18 @@ def test_wheel_numbers_are_printed_beside_their_wheels():
     frame = render_one([0.0, 0.0, 0.0], renderer)
     centre = paper_pixel(0.0, 0.0)
     digits = pixels_of(frame, "digit")
-    for corner, glyph in zip(WHEEL_CORNERS, DIGIT_GLYPHS, strict=True):
-        # The quadrant of this corner (rows grow downwards).
+    font = import_pygame().font.Font(None, max(8, round(0.12 * renderer.scale)))
+    for number, corner in enumerate(WHEEL_CORNERS, start=1):
+        # The quadrant of this corner (rows grow downwards) holds the pixels of its number.
         side = (np.sign(digits[:, 0] - centre[0]) == corner[0]) & (
             np.sign(centre[1] - digits[:, 1]) == corner[1]
         )
-        cols, rows = np.floor(digits[side]).astype(int).T
-        cell = (cols.max() - cols.min() + 1) // 3
-        assert cell >= 1
-        assert (cols.max() - cols.min() + 1, rows.max() - rows.min() + 1) == (3 * cell, 5 * cell)
-        bitmap = np.zeros((5 * cell, 3 * cell), dtype=bool)
-        bitmap[rows - rows.min(), cols - cols.min()] = True
-        assert np.array_equal(bitmap[::cell, ::cell], glyph)
-        assert np.array_equal(bitmap, np.kron(glyph, np.ones((cell, cell), dtype=bool)))
+        glyph = pygame.surfarray.array3d(font.render(str(number), False, COLOURS["digit"]))
+        assert side.sum() == np.all(glyph == COLOURS["digit"], axis=-1).sum() > 0
+        # Inboard of the wheel's centre by a wheel radius and 6 cm along the diagonal, on the body.
+        wheel = corner * [ROBOT.half_width, ROBOT.half_length]
+        label = paper_pixel(*(wheel - corner * (ROBOT.wheel_radius + 0.06)))
+        assert np.linalg.norm(digits[side].mean(axis=0) - label) < 2.0
 
 
 def test_reference_marker_is_at_the_reference():
@@ -383,32 +349,51 @@ def test_record_and_frame_need_a_reset():
         renderer.record(make_info([0.0, 0.0, 0.0]))
 
 
-def test_human_window_shows_the_frame_and_closes(monkeypatch):
-    import matplotlib.pyplot as plt
-
-    monkeypatch.setattr(plt, "get_backend", lambda: "tkagg")  # Agg canvas, no display needed
-    renderer = Renderer(PAPER, CONFIG)
-    before = set(plt.get_fignums())
-    first = render_one([0.0, 0.0, 0.0], renderer)
-    renderer.show(first, 200)
-    second = render_one([1.0, 0.0, 0.0], renderer)
-    renderer.show(second, 200)
-    (number,) = set(plt.get_fignums()) - before  # one window for both frames
-    assert np.array_equal(np.asarray(plt.figure(number).axes[0].images[0].get_array()), second)
-    renderer.close()
-    assert not plt.fignum_exists(number)
+def test_human_window_shows_the_frame_and_closes():
+    env = gym.make("MecanumTrack-v0", render_mode="human")
+    env.reset(seed=0)  # opens the window and draws the first frame
+    assert env.render() is None
+    window = pygame.display.get_surface()
+    assert window.get_size() == (400, 400)
+    twin = gym.make("MecanumTrack-v0", render_mode="rgb_array")
+    twin.reset(seed=0)
+    action = np.array([0.4, -0.2, 0.1, 0.3], dtype=np.float32)
+    for _ in range(3):
+        env.step(action)  # draws each step in human mode
+        twin.step(action)
+    shown = np.transpose(pygame.surfarray.array3d(window), (1, 0, 2))
+    assert np.array_equal(shown, twin.render())
+    env.close()
+    assert not pygame.display.get_init()
+    env.close()  # a second close is allowed
     with pytest.raises(ValueError, match="fps"):
-        renderer.show(second, 0)
+        Renderer(PAPER, CONFIG).show(0)
 
 
-def test_human_mode_names_what_is_missing(monkeypatch):
-    import matplotlib.pyplot as plt
+NO_DISPLAY = """
+import os, gymnasium as gym, mecanum_gym, pygame
+for env_id in ("CartPole-v1", "MecanumTrack-v0"):
+    env = gym.make(env_id, render_mode="human")
+    try:
+        env.reset(seed=0)
+    except pygame.error as error:
+        print(env_id, "pygame.error:", error)
+"""
 
-    renderer = Renderer(PAPER, CONFIG)
-    frame = render_one([0.0, 0.0, 0.0], renderer)
-    monkeypatch.setattr(plt, "get_backend", lambda: "agg")
-    with pytest.raises(RuntimeError, match="display"):
-        renderer.show(frame, 50)
-    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)
-    with pytest.raises(gym.error.DependencyNotInstalled, match="matplotlib"):
-        renderer.show(frame, 50)
+
+def test_human_mode_without_a_display_raises_pygame_error_as_classic_control():
+    environ = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    environ["SDL_VIDEODRIVER"] = "x11"  # a video driver with no display behind it
+    result = subprocess.run([sys.executable, "-c", NO_DISPLAY], env=environ, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert [line.split(" ")[0] for line in lines] == ["CartPole-v1", "MecanumTrack-v0"], result.stdout
+    assert 'render_mode="human" needs a display' in lines[1] and "SDL_VIDEODRIVER=dummy" in lines[1]
+
+
+def test_rendering_without_pygame_names_the_extra(monkeypatch):
+    env = gym.make("MecanumTrack-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    monkeypatch.setitem(sys.modules, "pygame", None)
+    with pytest.raises(gym.error.DependencyNotInstalled, match=r"mecanum-track\[render\]"):
+        env.render()
