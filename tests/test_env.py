@@ -47,13 +47,13 @@ def assert_same(a: object, b: object) -> None:
 
 
 @pytest.mark.parametrize("scenario", ["paper", "randomized"])
-def test_gymnasium_and_sb3_checkers_pass_without_warnings(scenario: str) -> None:
+def test_sb3_checker_passes_without_warnings(scenario: str) -> None:
+    # Gymnasium's checks are in test_gymnasium_env_suite.py.
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gym.make("MecanumTrack-v0", scenario=scenario)
-        check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(MecanumTrackEnv(scenario), warn=True)
-        rollout(env, 0, 50)  # the passive checker of gym.make stays silent too
+        sb3_check_env(MecanumTrackEnv(scenario, render_mode="rgb_array"), warn=True, skip_render_check=False)
+        rollout(gym.make("MecanumTrack-v0", scenario=scenario), 0, 50)  # and the passive checker
 
 
 def test_make_by_module_prefixed_name() -> None:
