@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from mecanum_gym import MAX_EPISODE_STEPS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
 
 __all__ = ["NativeVecEnv", "make_native_vec_env"]
@@ -171,8 +172,11 @@ def make_native_vec_env(
     :param num_envs: the number of robots.
     :param seed: robot ``i`` gets ``seed + i`` at the first reset (None: fresh entropy).
     :param physical_info: see :class:`NativeVecEnv`.
-    :param env_kwargs: the single env's arguments (``scenario``, overrides, config fields).
+    :param env_kwargs: the single env's arguments (``scenario``, overrides, config fields) and
+        ``max_episode_steps``, by default the registered one that ``gymnasium.make`` applies to each
+        single env of ``make_vec_env``.
     """
+    env_kwargs.setdefault("max_episode_steps", MAX_EPISODE_STEPS)
     venv = NativeVecEnv(MecanumTrackVectorEnv(num_envs=num_envs, **env_kwargs), physical_info=physical_info)
     if seed is not None:
         venv.seed(seed)

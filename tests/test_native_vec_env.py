@@ -86,6 +86,21 @@ def test_matches_dummy_vec_env_through_episode_ends(case: str) -> None:
     assert {kind for kind, count in ends.items() if count} == expect, ends
 
 
+def test_the_registered_time_limit_applies_as_to_dummy_vec_env_over_gym_make() -> None:
+    kwargs = {"scenario": "nominal", "control_period": 0.001}  # 30000 steps of its own
+    ours, theirs = make_native_vec_env(2, **kwargs), dummy_vec_env(2, **kwargs)
+    ours.seed(0)
+    theirs.seed(0)
+    ours.reset()
+    theirs.reset()
+    zero = np.zeros((2, 4), dtype=np.float32)
+    for step in range(1, mecanum_gym.MAX_EPISODE_STEPS + 1):
+        _, _, dones, infos = ours.step(zero)
+        _, _, ref_dones, ref_infos = theirs.step(zero)
+        assert dones.tolist() == ref_dones.tolist() == [step == mecanum_gym.MAX_EPISODE_STEPS] * 2, step
+    assert [info["TimeLimit.truncated"] for info in infos + ref_infos] == [True] * 4
+
+
 def test_seed_applies_to_the_next_reset_only() -> None:
     venv = make_native_vec_env(NUM_ENVS, scenario="randomized")
     venv.seed(3)
