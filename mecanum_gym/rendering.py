@@ -159,6 +159,13 @@ class Renderer:
         self._window: Any = None
         self._clock: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The records and settings, without pygame's fonts and window (which do not pickle).
+
+        They are made again for the next frame.
+        """
+        return {**self.__dict__, "_fonts": {}, "_window": None, "_clock": None}
+
     def reset(self, info: Mapping[str, Any]) -> None:
         """Start a new episode: forget the paths and record the initial ``info``.
 

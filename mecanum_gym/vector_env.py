@@ -251,10 +251,11 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
                 f"Got `{len(values)}` values for {self.num_envs} environments."
             )
         if name == "np_random":
-            for i, rng in enumerate(values):
+            for rng in values:
                 if not isinstance(rng, np.random.Generator):
                     raise TypeError(f"np_random must be a numpy.random.Generator, got {type(rng).__name__}")
-                self._rngs[i], self._seeds[i] = rng, -1
+            self._rngs = list(values)
+            self._seeds = [-1] * self.num_envs
         elif name in self._robot_attrs or not hasattr(self, name):
             self._robot_attrs[name] = list(values)
         else:

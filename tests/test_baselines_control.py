@@ -292,7 +292,8 @@ def test_filtered_difference_of_a_ramp_converges_to_its_slope() -> None:
 def weight_norm_per_lap(sigma: float, laps: int) -> tuple[np.ndarray, float]:
     """Max ``||W_hat||_F`` in each lap of the 5x-friction circle, and max ``||s||`` over the run."""
     lap = 2.0 * math.pi / 0.25
-    env = gym.make("MecanumTrack-v0", scenario="high_friction", duration=laps * lap)
+    # Longer than the registered 3000 steps: no TimeLimit, the env's own duration ends the run.
+    env = gym.make("MecanumTrack-v0", scenario="high_friction", duration=laps * lap, max_episode_steps=-1)
     policy = baselines.make("nnasmc", env, sigma=sigma)
     obs, info = env.reset(seed=0)
     maxima, sliding, start, done = np.zeros(laps), 0.0, True, False

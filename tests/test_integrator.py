@@ -84,6 +84,7 @@ def smooth_run(substeps: int) -> np.ndarray:
         control_period=0.1,
         physics_substeps=substeps,
         duration=5.0,
+        error_bound=1000.0,  # the open-loop robot drifts: keep its episode running
     )
     env.reset(seed=0)
     states = []

@@ -1,5 +1,6 @@
 import math
 import os
+import pickle
 import subprocess
 import sys
 import warnings
@@ -183,6 +184,24 @@ def test_torque_on_one_wheel_lights_that_wheel_in_the_env(wheel):
         other = "torque_backward" if sign > 0 else "torque_forward"
         assert len(pixels_of(frame, other)) == 0
     env.close()
+
+
+@pytest.mark.parametrize("mode", ["rgb_array", "human"])
+def test_a_rendering_env_pickles_and_draws_the_same_frames(mode):
+    env = gym.make("MecanumTrack-v0", render_mode=mode)
+    env.reset(seed=0)
+    action = np.full(4, 0.3, dtype=np.float32)
+    env.step(action)
+    env.render()
+    clone = pickle.loads(pickle.dumps(env))
+    env.step(action)
+    clone.step(action)
+    if mode == "rgb_array":
+        assert np.array_equal(env.render(), clone.render())
+    else:
+        assert env.render() is None and clone.render() is None
+    env.close()
+    clone.close()
 
 
 def test_wheel_numbers_are_printed_beside_their_wheels():

@@ -97,7 +97,9 @@ def test_square_wave_jumps_are_found_inside_a_step() -> None:
 
 
 def test_white_noise_has_the_requested_spread_and_is_held_per_step() -> None:
-    env = MecanumTrackEnv("nominal", disturbances=[{"name": "white_noise", "std": 0.5}], duration=40.0)
+    env = MecanumTrackEnv(
+        "nominal", disturbances=[{"name": "white_noise", "std": 0.5}], duration=40.0, error_bound=1000.0
+    )  # the error bound keeps the drifting robot's episode running
     env.reset(seed=0)
     samples = [env.step(np.zeros(4, dtype=np.float32))[4]["disturbance"] for _ in range(4000)]
     samples = np.array(samples)
