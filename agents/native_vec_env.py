@@ -23,15 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from mecanum_gym import MAX_EPISODE_STEPS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
 
 __all__ = ["NativeVecEnv", "make_native_vec_env"]
-
-#: Attributes whose single-env meaning is the vector env's ``single_*`` counterpart.
-_SINGLE_ATTRIBUTES = {
-    "observation_space": "single_observation_space",
-    "action_space": "single_action_space",
-}
 
 
 class NativeVecEnv(VecEnv):
@@ -124,14 +119,14 @@ class NativeVecEnv(VecEnv):
         return chosen
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """An attribute shared by every robot, read from the vector env, once per index.
+        """The robots' values of an attribute, by ``MecanumTrackVectorEnv.get_attr``.
 
         ``observation_space`` and ``action_space`` are one robot's spaces, as for a single env.
 
         :raises AttributeError: the vector env has no such attribute.
         """
-        value = getattr(self.venv, _SINGLE_ATTRIBUTES.get(attr_name, attr_name))
-        return [value for _ in self._indices(indices)]
+        values = self.venv.get_attr(attr_name)
+        return [values[i] for i in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Not supported: the robots share one scenario and configuration.
@@ -177,8 +172,11 @@ def make_native_vec_env(
     :param num_envs: the number of robots.
     :param seed: robot ``i`` gets ``seed + i`` at the first reset (None: fresh entropy).
     :param physical_info: see :class:`NativeVecEnv`.
-    :param env_kwargs: the single env's arguments (``scenario``, overrides, config fields).
+    :param env_kwargs: the single env's arguments (``scenario``, overrides, config fields) and
+        ``max_episode_steps``, by default the registered one that ``gymnasium.make`` applies to each
+        single env of ``make_vec_env``.
     """
+    env_kwargs.setdefault("max_episode_steps", MAX_EPISODE_STEPS)
     venv = NativeVecEnv(MecanumTrackVectorEnv(num_envs=num_envs, **env_kwargs), physical_info=physical_info)
     if seed is not None:
         venv.seed(seed)
