@@ -6,6 +6,7 @@
 - :func:`save_policy` / :func:`load_policy`: a model with its JSON description, loaded behind the
   scripted controllers' batched ``predict`` interface.
 - :class:`NativeVecEnv`: SB3's ``VecEnv`` over the native vector env.
+- :func:`residual_vec_env`: :class:`ResidualVecEnv`, the residual composition batched over it.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from agents.algorithms import ALGORITHMS, make_model, zero_last_layer
 from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 from agents.policy import LearnedPolicy, PolicySpec, ResidualSpec, load_policy, make_env, save_policy
 from agents.residual import DEFAULT_SCALE, ResidualWrapper, compose_action, extend_observation
+from agents.residual_vec import ResidualVecEnv, residual_vec_env
 
 __all__ = [
     "ALGORITHMS",
@@ -22,6 +24,7 @@ __all__ = [
     "NativeVecEnv",
     "PolicySpec",
     "ResidualSpec",
+    "ResidualVecEnv",
     "ResidualWrapper",
     "compose_action",
     "extend_observation",
@@ -29,6 +32,7 @@ __all__ = [
     "make_env",
     "make_model",
     "make_native_vec_env",
+    "residual_vec_env",
     "save_policy",
     "zero_last_layer",
 ]

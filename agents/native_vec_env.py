@@ -116,7 +116,11 @@ class NativeVecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
-    def _indices(self, indices: VecEnvIndices) -> list[int]:
+    def checked_indices(self, indices: VecEnvIndices) -> list[int]:
+        """The robot indices of ``indices`` (None: all).
+
+        :raises ValueError: an index out of range.
+        """
         chosen = [int(i) for i in self._get_indices(indices)]
         bad = [i for i in chosen if not 0 <= i < self.num_envs]
         if bad:
@@ -131,7 +135,7 @@ class NativeVecEnv(VecEnv):
         :raises AttributeError: the vector env has no such attribute.
         """
         value = getattr(self.venv, _SINGLE_ATTRIBUTES.get(attr_name, attr_name))
-        return [value for _ in self._indices(indices)]
+        return [value for _ in self.checked_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Not supported: the robots share one scenario and configuration.
@@ -157,7 +161,7 @@ class NativeVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         """``False`` for every index: no Gymnasium wrapper sits on the robots of the native env."""
-        return [False for _ in self._indices(indices)]
+        return [False for _ in self.checked_indices(indices)]
 
     def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
         """Not supported: the native vector env does not render.

@@ -27,10 +27,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from agents.algorithms import algorithm_class
 from agents.residual import (
     DEFAULT_SCALE,
+    BasePolicy,
+    ResidualComposition,
     ResidualWrapper,
     check_scale,
-    compose_action,
-    extend_observation,
     make_base_policy,
 )
 from mecanum_gym import ENV_ID
@@ -191,7 +191,10 @@ class LearnedPolicy:
         self.spec = spec
         self.vec_normalize = vec_normalize
         residual = spec.residual
-        self.base = None if residual is None else make_base_policy(residual.base, env, residual.base_options)
+        self.composition = None
+        if residual is not None:
+            base = make_base_policy(residual.base, env, residual.base_options)
+            self.composition = ResidualComposition(base, residual.scale, residual.observe_base)
 
     def predict(
         self,
@@ -211,24 +214,26 @@ class LearnedPolicy:
             raise ValueError(
                 f"expected observations of shape ({OBS_SIZE},) or (B, {OBS_SIZE}), got {obs.shape}"
             )
-        residual = self.spec.residual
         agent_obs = batch
-        if residual is not None and self.base is not None:
+        if self.composition is not None:
             start = None if episode_start is None else np.atleast_1d(np.asarray(episode_start, dtype=bool))
-            base_action, _ = self.base.predict(batch, episode_start=start, deterministic=True)
-            if residual.observe_base:
-                agent_obs = extend_observation(batch, base_action)
+            agent_obs = self.composition.observe(batch, start)
         if self.vec_normalize is not None:
             agent_obs = self.vec_normalize.normalize_obs(agent_obs)
         action, _ = self.model.predict(agent_obs, deterministic=deterministic)
-        if residual is not None:
-            action = compose_action(base_action, action, residual.scale)
+        if self.composition is not None:
+            action = self.composition.compose(action)
         return (action[0] if single else action), state
+
+    @property
+    def base(self) -> BasePolicy | None:
+        """The base controller of a residual agent (None for a pure-RL agent)."""
+        return None if self.composition is None else self.composition.base
 
     def reset(self) -> None:
         """Clear the base controller's memory."""
-        if self.base is not None:
-            self.base.reset()
+        if self.composition is not None:
+            self.composition.base.reset()
 
 
 def _observation_size(env: Any) -> tuple[int, ...]:

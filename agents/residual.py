@@ -1,8 +1,10 @@
 """Residual control: a learned correction added to a scripted controller's action.
 
 The composition ``a = clip(a_base + scale * a_residual, -1, 1)`` and the extension of the
-observation with the base action are defined here once; :class:`ResidualWrapper` (training, env
-side) and :class:`agents.policy.LearnedPolicy` (evaluation, policy side) both call them.
+observation with the base action are defined here once, batched (:class:`ResidualComposition`);
+:class:`ResidualWrapper` (one env) and :class:`agents.residual_vec.ResidualVecEnv` (the native
+vector env) compose env-side for training, :class:`agents.policy.LearnedPolicy` policy-side for
+evaluation.
 
 Composing env-side means that the agent only ever sees the residual: while an off-policy algorithm
 acts at random during ``learning_starts``, the robot is still driven by the scripted controller.
@@ -23,6 +25,7 @@ from mecanum_gym.evaluation import Policy
 __all__ = [
     "DEFAULT_SCALE",
     "BasePolicy",
+    "ResidualComposition",
     "ResidualWrapper",
     "compose_action",
     "extend_observation",
@@ -45,12 +48,6 @@ class BasePolicy(Policy, Protocol):
         ...
 
 
-def _unclipped(
-    base_action: NDArray[np.floating], residual_action: NDArray[np.floating], scale: float
-) -> NDArray[np.float64]:
-    return np.asarray(base_action, dtype=np.float64) + scale * np.asarray(residual_action, dtype=np.float64)
-
-
 def compose_action(
     base_action: NDArray[np.floating], residual_action: NDArray[np.floating], scale: float
 ) -> NDArray[np.float64]:
@@ -58,7 +55,8 @@ def compose_action(
 
     It is float64, so that a zero residual passes the base action on unchanged, bit for bit.
     """
-    return np.clip(_unclipped(base_action, residual_action, scale), -1.0, 1.0)
+    raw = np.asarray(base_action, dtype=np.float64) + scale * np.asarray(residual_action, dtype=np.float64)
+    return np.clip(raw, -1.0, 1.0)
 
 
 def extend_observation(
@@ -112,6 +110,57 @@ def make_base_policy(
     return base
 
 
+class ResidualComposition:
+    """A residual agent's view of a batch of robots driven by a scripted controller.
+
+    :meth:`observe` runs the base controller on a batch of observations and keeps its actions;
+    :meth:`compose` adds a batch of residuals to them. :class:`ResidualWrapper` (one robot),
+    :class:`agents.residual_vec.ResidualVecEnv` (a batch) and
+    :class:`agents.policy.LearnedPolicy` (evaluation) all compose through it.
+
+    :param base: the base controller (batched ``predict`` and ``reset``).
+    :param scale: residual authority as a fraction of the torque limit.
+    :param observe_base: the agent's observation is followed by the base action.
+    :raises ValueError: a scale that is not a finite number > 0.
+    """
+
+    def __init__(self, base: BasePolicy, scale: float = DEFAULT_SCALE, observe_base: bool = False) -> None:
+        self.base = base
+        self.scale = check_scale(scale)
+        self.observe_base = bool(observe_base)
+        self.base_action: NDArray[np.float32] | None = None
+
+    def observation_space(self, space: spaces.Box) -> spaces.Box:
+        """The agent's observation space, for the env's ``space`` of one robot."""
+        return extended_observation_space(space) if self.observe_base else space
+
+    def agent_observation(
+        self, observation: NDArray[np.floating], base_action: NDArray[np.floating]
+    ) -> NDArray[np.floating]:
+        """What the agent sees of ``observation`` with the base action ``base_action``."""
+        return extend_observation(observation, base_action) if self.observe_base else observation
+
+    def observe(
+        self, observation: NDArray[np.floating], episode_start: NDArray[np.bool_] | None
+    ) -> NDArray[np.floating]:
+        """Run the base controller on a batch ``(B, 15)``; the agent's observations ``(B, ...)``.
+
+        :param episode_start: ``(B,)``, the rows whose base memory is cleared first, or None.
+        """
+        action, _ = self.base.predict(observation, episode_start=episode_start, deterministic=True)
+        self.base_action = np.asarray(action)
+        return self.agent_observation(observation, self.base_action)
+
+    def compose(self, residual: NDArray[np.floating]) -> NDArray[np.float64]:
+        """The applied actions (:func:`compose_action`) for a batch of residuals on the last base actions.
+
+        :raises RuntimeError: no base action yet (:meth:`observe` was not called).
+        """
+        if self.base_action is None:
+            raise RuntimeError("compose() called before observe(): reset the env first")
+        return compose_action(self.base_action, residual, self.scale)
+
+
 Array = NDArray[np.float32]
 
 
@@ -120,8 +169,8 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
 
     At every step the base controller is run on the current observation, and the env receives
     ``clip(a_base + scale * a_residual, -1, 1)``. The base controller's memory is cleared at each
-    reset. ``info["saturated"]`` tells whether the composed action was clipped (by the composition
-    or by the env), as it would for a controller acting on the env directly.
+    reset. ``info["saturated"]`` is the env's: an action entry at -1 or 1, which a clipped
+    composition is, counts as saturated.
 
     :param env: a ``MecanumTrack-v0`` env (possibly wrapped).
     :param base: the controller name for :func:`baselines.make` or a policy object.
@@ -139,19 +188,30 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         observe_base: bool = False,
     ) -> None:
         super().__init__(env)
-        self.scale = check_scale(scale)
-        self.observe_base = bool(observe_base)
-        self.base = make_base_policy(base, env.unwrapped, base_options)
+        self.composition = ResidualComposition(
+            make_base_policy(base, env.unwrapped, base_options), scale, observe_base
+        )
         action_dim = int(np.prod(env.action_space.shape))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
-        if self.observe_base:
-            self.observation_space = extended_observation_space(env.observation_space, action_dim)
-        self.base_action = np.zeros(action_dim, dtype=np.float32)
+        self.observation_space = self.composition.observation_space(env.observation_space)
+
+    @property
+    def base(self) -> BasePolicy:
+        """The base controller."""
+        return self.composition.base
+
+    @property
+    def scale(self) -> float:
+        """The residual authority."""
+        return self.composition.scale
+
+    @property
+    def observe_base(self) -> bool:
+        """Whether the observation is followed by the base action."""
+        return self.composition.observe_base
 
     def _observe(self, obs: NDArray[np.float32], episode_start: bool) -> NDArray[np.float32]:
-        action, _ = self.base.predict(obs[None], episode_start=np.array([episode_start]), deterministic=True)
-        self.base_action = np.asarray(action)[0]
-        return extend_observation(obs, self.base_action) if self.observe_base else obs
+        return self.composition.observe(obs[None], np.array([episode_start]))[0]
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -168,8 +228,5 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
             raise ValueError(
                 f"residual action must have shape {self.action_space.shape}, got {residual.shape}"
             )
-        applied = compose_action(self.base_action, residual, self.scale)
-        clipped = bool(np.any(applied != _unclipped(self.base_action, residual, self.scale)))
-        obs, reward, terminated, truncated, info = self.env.step(applied)
-        info["saturated"] = bool(info["saturated"] or clipped)
+        obs, reward, terminated, truncated, info = self.env.step(self.composition.compose(residual[None])[0])
         return self._observe(obs, False), reward, terminated, truncated, info

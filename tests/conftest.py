@@ -50,3 +50,20 @@ def record_episode(env: MecanumTrackEnv, policy: Any, seed: int) -> EpisodeRecor
         obs, _, _, truncated, info = env.step(action[0])
         recorder.add(info, truncated=truncated)
     return recorder
+
+
+def assert_bitwise_equal(a: Any, b: Any, what: str) -> None:
+    """Same dtype, shape and bytes."""
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape, f"{what}: {a.dtype}{a.shape} != {b.dtype}{b.shape}"
+    assert a.tobytes() == b.tobytes(), f"{what} differs:\n{a}\n{b}"
+
+
+def assert_infos_equal(ours: list[dict[str, Any]], theirs: list[dict[str, Any]], what: str) -> None:
+    """Per env the same keys, and every value of the same type and bitwise equal."""
+    assert len(ours) == len(theirs)
+    for i, (mine, ref) in enumerate(zip(ours, theirs, strict=True)):
+        assert mine.keys() == ref.keys(), f"{what} env {i}: keys {sorted(mine)} != {sorted(ref)}"
+        for key, value in ref.items():
+            assert type(mine[key]) is type(value), f"{what} env {i} {key}: {type(mine[key])} != {type(value)}"
+            assert_bitwise_equal(mine[key], value, f"{what} env {i} {key}")

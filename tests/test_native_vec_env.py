@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import assert_bitwise_equal, assert_infos_equal
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
@@ -29,21 +30,6 @@ CASES = {
 
 def dummy_vec_env(num_envs: int, **kwargs: Any) -> DummyVecEnv:
     return DummyVecEnv([lambda: gym.make(mecanum_gym.ENV_ID, **kwargs)] * num_envs)
-
-
-def assert_bitwise_equal(a: Any, b: Any, what: str) -> None:
-    a, b = np.asarray(a), np.asarray(b)
-    assert a.dtype == b.dtype and a.shape == b.shape, f"{what}: {a.dtype}{a.shape} != {b.dtype}{b.shape}"
-    assert a.tobytes() == b.tobytes(), f"{what} differs:\n{a}\n{b}"
-
-
-def assert_infos_equal(ours: list[dict[str, Any]], theirs: list[dict[str, Any]], what: str) -> None:
-    assert len(ours) == len(theirs)
-    for i, (mine, ref) in enumerate(zip(ours, theirs, strict=True)):
-        assert mine.keys() == ref.keys(), f"{what} env {i}: keys {sorted(mine)} != {sorted(ref)}"
-        for key, value in ref.items():
-            assert type(mine[key]) is type(value), f"{what} env {i} {key}: {type(mine[key])} != {type(value)}"
-            assert_bitwise_equal(mine[key], value, f"{what} env {i} {key}")
 
 
 def run_side_by_side(

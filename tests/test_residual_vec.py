@@ -1,0 +1,175 @@
+"""The residual composition batched over the native vector env against DummyVecEnv of ResidualWrapper."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from conftest import assert_bitwise_equal, assert_infos_equal
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize, unwrap_vec_wrapper
+
+import baselines
+import mecanum_gym
+from agents import ResidualWrapper
+from agents.native_vec_env import make_native_vec_env
+from agents.residual_vec import ResidualVecEnv, residual_vec_env
+
+NUM_ENVS = 5
+
+# Each case ends episodes in its own way; ``expect`` names the ends the run must go through. In
+# the first, some robots end while the others go on.
+CASES = {
+    "random_starts_and_plants": (
+        {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3},
+        {"terminated", "truncated"},
+    ),
+    "early_truncation": ({"scenario": "paper", "duration": 0.2}, {"truncated"}),
+    "termination_every_step": ({"scenario": "paper", "error_bound": 0.05}, {"terminated"}),
+}
+
+
+def dummy_residual_env(num_envs: int, env_kwargs: dict[str, Any], **residual: Any) -> DummyVecEnv:
+    return DummyVecEnv(
+        [lambda: ResidualWrapper(gym.make(mecanum_gym.ENV_ID, **env_kwargs), **residual)] * num_envs
+    )
+
+
+def run_side_by_side(
+    ours: ResidualVecEnv, theirs: DummyVecEnv, steps: int, rng: np.random.Generator
+) -> dict[str, int]:
+    """Step both with the same random residuals; check every output; count ends and clipped steps."""
+    counts = {"terminated": 0, "truncated": 0, "saturated": 0}
+    for t in range(steps):
+        residuals = rng.uniform(-1.0, 1.0, size=(NUM_ENVS, 4)).astype(np.float32)
+        obs, rewards, dones, infos = ours.step(residuals)
+        ref_obs, ref_rewards, ref_dones, ref_infos = theirs.step(residuals)
+        assert_bitwise_equal(obs, ref_obs, f"step {t} observations")
+        assert_bitwise_equal(rewards, ref_rewards, f"step {t} rewards")
+        assert_bitwise_equal(dones, ref_dones, f"step {t} dones")
+        assert_infos_equal(infos, ref_infos, f"step {t} infos")
+        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"step {t} reset infos")
+        for info, done in zip(infos, dones, strict=True):
+            counts["saturated"] += info["saturated"]
+            if done:
+                counts["truncated" if info["TimeLimit.truncated"] else "terminated"] += 1
+    return counts
+
+
+@pytest.mark.parametrize("observe_base", [False, True])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_matches_dummy_vec_env_of_residual_wrappers(case: str, observe_base: bool) -> None:
+    kwargs, expect = CASES[case]
+    residual = {"base": "nnasmc", "scale": 0.5, "observe_base": observe_base}
+    ours = residual_vec_env(NUM_ENVS, kwargs, **residual)
+    theirs = dummy_residual_env(NUM_ENVS, kwargs, **residual)
+    assert ours.observation_space == theirs.observation_space
+    assert ours.observation_space.shape == ((19,) if observe_base else (15,))
+    assert ours.action_space == theirs.action_space
+    rng = np.random.default_rng(3)
+    counts = {"terminated": 0, "truncated": 0, "saturated": 0}
+    # A seeded reset, a run through episode ends, an unseeded reset that continues each robot's
+    # generator (and clears the base controller), and a second run.
+    for seed in (11, None):
+        if seed is not None:
+            assert ours.seed(seed) == theirs.seed(seed)
+        assert_bitwise_equal(ours.reset(), theirs.reset(), f"reset with seed {seed}")
+        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"reset infos with seed {seed}")
+        for kind, count in run_side_by_side(ours, theirs, 45, rng).items():
+            counts[kind] += count
+    assert {kind for kind in ("terminated", "truncated") if counts[kind]} == expect, counts
+    assert counts["saturated"] > 0, "the composition must have been clipped at some steps"
+
+
+def test_observe_base_extends_terminal_observations_with_the_continued_base_action() -> None:
+    # Independent of DummyVecEnv: the base action on a terminal observation is that of a
+    # controller that ran the whole episode, which a freshly reset controller would not give.
+    kwargs = {"scenario": "paper", "duration": 0.5}
+    venv = residual_vec_env(2, kwargs, observe_base=True, seed=0)
+    obs = venv.reset()
+    reference = baselines.make("nnasmc", venv.venv.venv)
+    expected, _ = reference.predict(obs[:, :15], episode_start=np.ones(2, bool))
+    np.testing.assert_array_equal(obs[:, 15:], expected)
+    for _ in range(60):
+        obs, _, dones, infos = venv.step(np.zeros((2, 4), np.float32))
+        if dones.any():
+            break
+        expected, _ = reference.predict(obs[:, :15])
+        np.testing.assert_array_equal(obs[:, 15:], expected)
+    assert dones.all()
+    terminal = np.stack([info["terminal_observation"] for info in infos])
+    continued, _ = reference.predict(terminal[:, :15])
+    fresh, _ = baselines.make("nnasmc", venv.venv.venv).predict(terminal[:, :15])
+    np.testing.assert_array_equal(terminal[:, 15:], continued)
+    assert not np.array_equal(continued, fresh)
+    restarted, _ = reference.predict(obs[:, :15], episode_start=np.ones(2, bool))
+    np.testing.assert_array_equal(obs[:, 15:], restarted)
+
+
+def test_without_physical_info_gives_the_same_transitions() -> None:
+    kwargs = {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3}
+    full = residual_vec_env(NUM_ENVS, kwargs, observe_base=True, seed=5)
+    lean = residual_vec_env(NUM_ENVS, kwargs, observe_base=True, seed=5, physical_info=False)
+    assert_bitwise_equal(lean.reset(), full.reset(), "reset observations")
+    rng = np.random.default_rng(1)
+    for t in range(40):
+        residuals = rng.uniform(-1.0, 1.0, size=(NUM_ENVS, 4))
+        lean_out, full_out = lean.step(residuals), full.step(residuals)
+        for k, what in enumerate(("observations", "rewards", "dones")):
+            assert_bitwise_equal(lean_out[k], full_out[k], f"step {t} {what}")
+        for mine, ref in zip(lean_out[3], full_out[3], strict=True):
+            assert "saturated" not in mine
+            if "terminal_observation" in ref:
+                assert_bitwise_equal(mine["terminal_observation"], ref["terminal_observation"], "terminal")
+
+
+def test_ppo_and_sac_learn_on_it_through_vec_normalize() -> None:
+    torch.set_num_threads(1)
+    venv = VecNormalize(
+        VecMonitor(residual_vec_env(4, {"duration": 0.2}, observe_base=True, seed=0)), norm_reward=False
+    )
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(256)
+    assert [episode["l"] for episode in model.ep_info_buffer] == [20] * 12
+    assert venv.obs_rms.mean.shape == (19,)
+    sac = SAC("MlpPolicy", venv, learning_starts=16, batch_size=16, seed=0, device="cpu")
+    sac.learn(96)
+    assert sac.replay_buffer.next_observations.shape[1:] == (4, 19)
+    assert unwrap_vec_wrapper(venv, ResidualVecEnv) is venv.venv.venv
+
+
+def test_attributes() -> None:
+    venv = residual_vec_env(3, {"scenario": "heavy_payload"}, scale=0.3, observe_base=True)
+    venv.reset()
+    assert venv.get_attr("observation_space") == [venv.observation_space] * 3
+    assert venv.get_attr("action_space", indices=[0]) == [venv.action_space]
+    assert venv.get_attr("scale") == [0.3] * 3
+    assert venv.get_attr("observe_base", indices=2) == [True]
+    base_action = venv.composition.base_action
+    np.testing.assert_array_equal(venv.get_attr("base_action", indices=[1])[0], base_action[1])
+    assert venv.get_attr("torque_limit") == [venv.venv.venv.torque_limit] * 3
+    assert venv.has_attr("scale") and venv.has_attr("nominal_robot") and not venv.has_attr("no_such")
+    assert venv.env_is_wrapped(ResidualWrapper) == [False] * 3
+    with pytest.raises(ValueError, match="out of range"):
+        venv.get_attr("scale", indices=[3])
+
+
+def test_bad_input() -> None:
+    with pytest.raises(ValueError, match="needs a NativeVecEnv"):
+        ResidualVecEnv(DummyVecEnv([lambda: gym.make(mecanum_gym.ENV_ID)]))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="scale"):
+        residual_vec_env(2, scale=0.0)
+    with pytest.raises(ValueError, match="unknown"):
+        residual_vec_env(2, base_options={"no_such_option": 1.0})
+    with pytest.raises(ValueError, match="policy object"):
+        pid = baselines.make("pid", gym.make(mecanum_gym.ENV_ID))
+        ResidualVecEnv(make_native_vec_env(2), pid, {"kp": 1.0})
+    venv = residual_vec_env(2)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((2, 4)))
+    venv.reset()
+    with pytest.raises(ValueError, match=r"shape \(2, 4\)"):
+        venv.step(np.zeros((3, 4)))
