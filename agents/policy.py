@@ -22,9 +22,11 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from agents.algorithms import algorithm_class
+from agents.native_vec_env import make_native_vec_env
 from agents.residual import (
     DEFAULT_SCALE,
     BasePolicy,
@@ -33,12 +35,21 @@ from agents.residual import (
     check_scale,
     make_base_policy,
 )
+from agents.residual_vec import residual_vec_env
 from mecanum_gym import ENV_ID
 from mecanum_gym.env import MecanumTrackEnv, split_kwargs
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.specs import check_fields
 
-__all__ = ["LearnedPolicy", "PolicySpec", "ResidualSpec", "load_policy", "make_env", "save_policy"]
+__all__ = [
+    "LearnedPolicy",
+    "PolicySpec",
+    "ResidualSpec",
+    "load_policy",
+    "make_env",
+    "make_training_envs",
+    "save_policy",
+]
 
 ACTION_SIZE = 4
 
@@ -85,6 +96,35 @@ def make_env(env_kwargs: Mapping[str, Any], residual: ResidualSpec | None) -> gy
     return ResidualWrapper(
         env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base
     )
+
+
+def make_training_envs(
+    env_kwargs: Mapping[str, Any],
+    residual: ResidualSpec | None,
+    num_envs: int,
+    seed: int | None = None,
+    native: bool = True,
+) -> VecEnv:
+    """``num_envs`` training envs with an episode monitor; env ``i`` is seeded ``seed + i``.
+
+    :param env_kwargs: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``.
+    :param residual: the composition with a base controller, or None for a pure-RL agent.
+    :param num_envs: the number of envs.
+    :param seed: the first env's seed at the first reset (None: fresh entropy).
+    :param native: one batch of the native vector env (:func:`agents.residual_vec_env`, or
+        :class:`agents.NativeVecEnv` for a pure-RL agent) under ``VecMonitor``, without the
+        physical ``info`` entries, which training does not read. ``False``: SB3's ``DummyVecEnv``
+        of ``Monitor(make_env(...))``, one env after the other; the same transitions, slower.
+    """
+    if not native:
+        return make_vec_env(lambda: make_env(env_kwargs, residual), n_envs=num_envs, seed=seed)
+    if residual is None:
+        return VecMonitor(make_native_vec_env(num_envs, seed=seed, physical_info=False, **dict(env_kwargs)))
+    venv = residual_vec_env(
+        num_envs, env_kwargs, residual.base, residual.base_options, residual.scale, residual.observe_base,
+        seed=seed, physical_info=False,
+    )  # fmt: skip
+    return VecMonitor(venv)
 
 
 def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:

@@ -91,6 +91,29 @@ def test_same_seed_gives_the_same_model(tmp_path: Path) -> None:
         assert bool((params[0][key] == params[1][key]).all()), key
 
 
+@pytest.mark.parametrize(("name", "n_envs"), [("residual_ppo", 4), ("residual_sac", 2), ("ppo", 3)])
+def test_native_and_dummy_vec_envs_train_the_same_model(name: str, n_envs: int, tmp_path: Path) -> None:
+    runs, kinds = {}, {}
+    for vec_env in ("native", "dummy"):
+        config = quick(name, timesteps=384, n_envs=n_envs, vec_env=vec_env)
+        model = train(config, tmp_path / vec_env, progress_bar=False)
+        runs[vec_env] = model.policy.state_dict(), model.get_vec_normalize_env()
+        kinds[vec_env] = type(model.env.unwrapped).__name__, model.env.num_envs
+    assert kinds == {"native": ("NativeVecEnv", n_envs), "dummy": ("DummyVecEnv", n_envs)}
+    (native, native_norm), (dummy, dummy_norm) = runs["native"], runs["dummy"]
+    for key in dummy:
+        assert bool((native[key] == dummy[key]).all()), key
+    if dummy_norm is not None:
+        np.testing.assert_array_equal(native_norm.obs_rms.mean, dummy_norm.obs_rms.mean)
+    logs = [(tmp_path / run / "evaluations.csv").read_text() for run in ("native", "dummy")]
+    assert logs[0] == logs[1]
+
+
+def test_an_unknown_vec_env_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"vec_env must be one of \['native', 'dummy'\], got 'subproc'"):
+        quick("residual_sac", vec_env="subproc")
+
+
 def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "tiny.yaml"
     values = yaml.safe_load((CONFIGS / "sac.yaml").read_text())

@@ -36,7 +36,6 @@ import torch
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.algorithms import algorithm_class, check_hyperparameters, make_model
@@ -44,7 +43,7 @@ from agents.policy import (
     LearnedPolicy,
     PolicySpec,
     ResidualSpec,
-    make_env,
+    make_training_envs,
     observation_shape,
     save_policy,
 )
@@ -122,6 +121,10 @@ class CheckpointConfig:
             )
 
 
+#: The values of ``TrainConfig.vec_env``.
+VEC_ENVS = ("native", "dummy")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """A training run.
@@ -130,7 +133,11 @@ class TrainConfig:
     :param algorithm: ``"sac"``, ``"td3"`` or ``"ppo"``.
     :param timesteps: total env steps.
     :param seed: seed of the model and of the training envs.
-    :param n_envs: number of training envs (``DummyVecEnv``).
+    :param n_envs: number of training envs.
+    :param vec_env: how the training envs are stepped: ``"native"`` (default), all in one batch of
+        the native vector env with the residual composition batched
+        (:func:`agents.residual_vec_env`); ``"dummy"``, SB3's ``DummyVecEnv`` of single envs
+        (each with its own ``ResidualWrapper``), the same transitions one env after the other.
     :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``: ``scenario`` and any
         override (``duration``, ``control_period``...).
     :param residual: the composition with a base controller; None trains a pure-RL agent.
@@ -147,6 +154,7 @@ class TrainConfig:
     timesteps: int
     seed: int = 0
     n_envs: int = 1
+    vec_env: str = "native"
     env: dict[str, Any] = field(default_factory=lambda: {"scenario": "randomized"})
     residual: ResidualSpec | None = None
     zero_init: bool = False
@@ -163,6 +171,8 @@ class TrainConfig:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
         _positive_int(self.n_envs, "n_envs")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {self.vec_env!r}")
         object.__setattr__(self, "env", _check_env(self.env, "env"))
         if isinstance(self.residual, Mapping):
             object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
@@ -373,7 +383,9 @@ def train(
             )
     # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
     env_seed = config.seed + (0 if model is None else model.num_timesteps)
-    venv = make_vec_env(lambda: make_env(config.env, config.residual), n_envs=config.n_envs, seed=env_seed)
+    venv = make_training_envs(
+        config.env, config.residual, config.n_envs, seed=env_seed, native=config.vec_env == "native"
+    )
     if config.normalize:
         stats = None if resume is None else _companion(resume, "vecnormalize")
         venv = (
