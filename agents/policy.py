@@ -20,6 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
@@ -260,10 +261,30 @@ class LearnedPolicy:
             agent_obs = self.composition.observe(batch, start)
         if self.vec_normalize is not None:
             agent_obs = self.vec_normalize.normalize_obs(agent_obs)
-        action, _ = self.model.predict(agent_obs, deterministic=deterministic)
+        action = self._model_action(agent_obs, deterministic)
         if self.composition is not None:
             action = self.composition.compose(action)
         return (action[0] if single else action), state
+
+    def _model_action(self, agent_obs: NDArray[np.floating], deterministic: bool) -> NDArray[np.float32]:
+        """``model.predict(agent_obs, deterministic=deterministic)[0]`` for a batch, bit for bit.
+
+        SB3's ``predict`` switches the network to evaluation mode at every call, which walks all
+        its modules and costs more than the network itself on a small batch; here it is done
+        only when the network is in training mode. The rest is ``predict``'s: the network's
+        ``_predict`` without gradients, then clipping (or unscaling a squashed output) to the
+        action space.
+        """
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        with torch.no_grad():
+            tensor = policy._predict(torch.as_tensor(agent_obs, device=policy.device), deterministic)
+        action = tensor.cpu().numpy().reshape((-1, *self.spec.action_shape))
+        if policy.squash_output:
+            return policy.unscale_action(action)
+        space = policy.action_space
+        return np.clip(action, space.low, space.high)
 
     @property
     def base(self) -> BasePolicy | None:

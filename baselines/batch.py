@@ -13,7 +13,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BatchMemory", "apply_matrix"]
+__all__ = ["BatchMemory", "apply_matrix", "sum_last"]
+
+_add_reduce = np.add.reduce
+
+
+def sum_last(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``values.sum(axis=-1)``: the same reduction, called without ``ndarray.sum``'s Python wrapper.
+
+    On arrays of a few entries a numpy call is mostly overhead, and the wrapper adds to it.
+    """
+    return _add_reduce(values, -1)
 
 
 def apply_matrix(matrix: NDArray[np.float64], vectors: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -23,7 +33,7 @@ def apply_matrix(matrix: NDArray[np.float64], vectors: NDArray[np.float64]) -> N
     :param vectors: shape ``(B, ..., n)``.
     :return: shape ``(B, ..., m)``.
     """
-    return (vectors[..., None, :] * matrix).sum(axis=-1)
+    return sum_last(vectors[..., None, :] * matrix)
 
 
 class BatchMemory:

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.batch import BatchMemory, apply_matrix
+from baselines.batch import BatchMemory, apply_matrix, sum_last
 from baselines.options import Option, gain
 from mecanum_gym.observation import DecodedObservation
 from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inverse_kinematics_matrix
@@ -114,12 +114,12 @@ class KinematicOuterLoop:
         v_w = obs.ref_velocity + self.kp * e + self.ki * self.memory["pose_error_integral"]
         world = apply_matrix(self.to_world, obs.wheel_speeds).reshape(batch, 3, 3)
         yaw_rate = world[:, 2, 2:3]
-        e_dot = obs.ref_velocity - (world * weights).sum(axis=-1)
+        e_dot = obs.ref_velocity - sum_last(world * weights)
         a_w = obs.ref_acceleration + self.kp * e_dot + self.ki * e
         a_w += yaw_rate * apply_matrix(self.quarter_turn, v_w)
         commands = np.concatenate((v_w, a_w), axis=-1).reshape(batch, 2, 3)
         wheels = apply_matrix(self.to_wheels, commands).reshape(batch, 2, 4, 3)
-        wheels = (wheels * weights[:, None]).sum(axis=-1)
+        wheels = sum_last(wheels * weights[:, None])
         return wheels[:, 0], wheels[:, 1]
 
     def integrate(self, obs: DecodedObservation, gate: NDArray[np.float64]) -> None:

@@ -26,6 +26,8 @@ from mecanum_gym.robot import RobotParams
 
 __all__ = ["ANTI_WINDUP_OPTION", "ControlContext", "ScriptedPolicy", "control_context"]
 
+_max_reduce = np.maximum.reduce  # ndarray.max without its Python wrapper (see baselines.batch.sum_last)
+
 #: Conditional integration: hold every integrator (and the NNASMC's adaptation) of a row at a step
 #: where its torque saturates. Common to every controller.
 ANTI_WINDUP_OPTION: dict[str, Option] = {"anti_windup": Option(True, flag())}
@@ -129,7 +131,7 @@ class ScriptedPolicy(ABC):
         """
         if not self.options["anti_windup"]:
             return np.ones(torque.shape[0])
-        return (np.abs(torque).max(axis=-1) <= self.context.torque_limit).astype(np.float64)
+        return (_max_reduce(np.abs(torque), -1) <= self.context.torque_limit).astype(np.float64)
 
     @property
     def batch_size(self) -> int | None:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.batch import BatchMemory
+from baselines.batch import BatchMemory, sum_last
 
 __all__ = ["RBFNetwork"]
 
@@ -89,11 +89,11 @@ class RBFNetwork:
     def features(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """``h(z)`` for inputs ``(B, n)``: shape ``(B, m)``, entries in ``(0, 1]``."""
         d = (z * self.inverse_scale)[:, None, :] - self.centers
-        return np.exp(-(d * d).sum(axis=-1) * self.inverse_two_b2)
+        return np.exp(-sum_last(d * d) * self.inverse_two_b2)
 
     def output(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         """``f_hat = W_hat^T h``, shape ``(B, p)``."""
-        return (self.memory["rbf_weights"] * h[:, None, :]).sum(axis=-1)
+        return sum_last(self.memory["rbf_weights"] * h[:, None, :])
 
     def adapt(self, h: NDArray[np.float64], s: NDArray[np.float64], gate: NDArray[np.float64]) -> None:
         """One Euler step of the weight law on the rows where ``gate`` is 1 (0 holds them).

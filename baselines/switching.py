@@ -22,13 +22,17 @@ from functools import partial
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.batch import sum_last
+
 __all__ = ["SWITCHING_FUNCTIONS", "switching_function"]
+
+_TINY = np.finfo(np.float64).tiny
 
 
 def _unit(s: NDArray[np.float64], width: float) -> NDArray[np.float64]:
     # At s = 0 the quotient is 0 / tiny = 0, the value eq. (16) gives there.
-    norm = np.sqrt((s * s).sum(axis=-1, keepdims=True))
-    return s / np.maximum(norm, np.finfo(np.float64).tiny)
+    norm = np.sqrt(sum_last(s * s))[:, None]
+    return s / np.maximum(norm, _TINY)
 
 
 def _sign(s: NDArray[np.float64], width: float) -> NDArray[np.float64]:

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import assert_bitwise_equal
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -240,15 +241,22 @@ def test_loaded_policy_is_batched_over_a_vector_env(tmp_path: Path) -> None:
         np.testing.assert_allclose(action, batched[i], rtol=0.0, atol=4 * np.finfo(np.float32).eps)
 
 
-def test_pure_policy_round_trip(tmp_path: Path) -> None:
+@pytest.mark.parametrize("algorithm", ["ppo", "sac", "td3"])
+def test_pure_policy_round_trip(algorithm: str, tmp_path: Path) -> None:
     venv = make_vec_env(lambda: MecanumTrackEnv(**ENV), n_envs=1, seed=0)
-    model = make_model("ppo", venv, {"policy_kwargs": {"net_arch": [16]}}, seed=0)
-    path = save_policy(model, tmp_path / "pure", PolicySpec("ppo", dict(ENV)))
-    obs = np.random.default_rng(2).normal(size=(6, 15)).astype(np.float32)
-    np.testing.assert_array_equal(
-        load_policy(path).predict(obs)[0], model.predict(obs, deterministic=True)[0]
-    )
-    assert isinstance(load_policy(path), LearnedPolicy)
+    model = make_model(algorithm, venv, {"policy_kwargs": {"net_arch": [16]}}, seed=0)
+    path = save_policy(model, tmp_path / "pure", PolicySpec(algorithm, dict(ENV)))
+    obs = 3.0 * np.random.default_rng(2).normal(size=(6, 15)).astype(np.float32)
+    policy = load_policy(path)
+    assert isinstance(policy, LearnedPolicy)
+    policy.model.policy.set_training_mode(True)  # as training leaves it between evaluations
+    actions = policy.predict(obs)[0]
+    assert not policy.model.policy.training
+    assert_bitwise_equal(actions, policy.model.predict(obs, deterministic=True)[0], "actions")
+    assert_bitwise_equal(actions, model.predict(obs, deterministic=True)[0], "actions of the saved model")
+    stochastic = [policy.predict(obs, deterministic=False)[0] for _ in range(2)]
+    assert np.array_equal(*stochastic) == (algorithm == "td3")  # TD3's actor has no noise of its own
+    assert np.abs(stochastic[0]).max() <= 1.0
 
 
 def test_load_policy_names_a_missing_file(tmp_path: Path) -> None:
