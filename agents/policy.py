@@ -20,26 +20,38 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from agents.algorithms import algorithm_class
+from agents.native_vec_env import make_native_vec_env
 from agents.residual import (
     DEFAULT_SCALE,
+    BasePolicy,
+    ResidualComposition,
     ResidualWrapper,
     check_scale,
-    compose_action,
-    extend_observation,
     make_base_policy,
 )
+from agents.residual_vec import residual_vec_env
 from mecanum_gym import ENV_ID
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.specs import check_fields
 
-__all__ = ["LearnedPolicy", "PolicySpec", "ResidualSpec", "load_policy", "make_env", "save_policy"]
+__all__ = [
+    "LearnedPolicy",
+    "PolicySpec",
+    "ResidualSpec",
+    "load_policy",
+    "make_env",
+    "make_training_envs",
+    "save_policy",
+]
 
 ACTION_SIZE = 4
 
@@ -95,6 +107,35 @@ def make_env(env_kwargs: Mapping[str, Any], residual: ResidualSpec | None) -> gy
     return ResidualWrapper(
         env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base
     )
+
+
+def make_training_envs(
+    env_kwargs: Mapping[str, Any],
+    residual: ResidualSpec | None,
+    num_envs: int,
+    seed: int | None = None,
+    native: bool = True,
+) -> VecEnv:
+    """``num_envs`` training envs with an episode monitor; env ``i`` is seeded ``seed + i``.
+
+    :param env_kwargs: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``.
+    :param residual: the composition with a base controller, or None for a pure-RL agent.
+    :param num_envs: the number of envs.
+    :param seed: the first env's seed at the first reset (None: fresh entropy).
+    :param native: one batch of the native vector env (:func:`agents.residual_vec_env`, or
+        :class:`agents.NativeVecEnv` for a pure-RL agent) under ``VecMonitor``, without the
+        physical ``info`` entries, which training does not read. ``False``: SB3's ``DummyVecEnv``
+        of ``Monitor(make_env(...))``, one env after the other; the same transitions, slower.
+    """
+    if not native:
+        return make_vec_env(lambda: make_env(env_kwargs, residual), n_envs=num_envs, seed=seed)
+    if residual is None:
+        return VecMonitor(make_native_vec_env(num_envs, seed=seed, physical_info=False, **dict(env_kwargs)))
+    venv = residual_vec_env(
+        num_envs, env_kwargs, residual.base, residual.base_options, residual.scale, residual.observe_base,
+        seed=seed, physical_info=False,
+    )  # fmt: skip
+    return VecMonitor(venv)
 
 
 def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
@@ -201,7 +242,10 @@ class LearnedPolicy:
         self.spec = spec
         self.vec_normalize = vec_normalize
         residual = spec.residual
-        self.base = None if residual is None else make_base_policy(residual.base, env, residual.base_options)
+        self.composition = None
+        if residual is not None:
+            base = make_base_policy(residual.base, env, residual.base_options)
+            self.composition = ResidualComposition(base, residual.scale, residual.observe_base)
 
     def predict(
         self,
@@ -221,24 +265,46 @@ class LearnedPolicy:
             raise ValueError(
                 f"expected observations of shape ({OBS_SIZE},) or (B, {OBS_SIZE}), got {obs.shape}"
             )
-        residual = self.spec.residual
         agent_obs = batch
-        if residual is not None and self.base is not None:
+        if self.composition is not None:
             start = None if episode_start is None else np.atleast_1d(np.asarray(episode_start, dtype=bool))
-            base_action, _ = self.base.predict(batch, episode_start=start, deterministic=True)
-            if residual.observe_base:
-                agent_obs = extend_observation(batch, base_action)
+            agent_obs = self.composition.observe(batch, start)
         if self.vec_normalize is not None:
             agent_obs = self.vec_normalize.normalize_obs(agent_obs)
-        action, _ = self.model.predict(agent_obs, deterministic=deterministic)
-        if residual is not None:
-            action = compose_action(base_action, action, residual.scale)
+        action = self._model_action(agent_obs, deterministic)
+        if self.composition is not None:
+            action = self.composition.compose(action)
         return (action[0] if single else action), state
+
+    def _model_action(self, agent_obs: NDArray[np.floating], deterministic: bool) -> NDArray[np.float32]:
+        """``model.predict(agent_obs, deterministic=deterministic)[0]`` for a batch, bit for bit.
+
+        SB3's ``predict`` switches the network to evaluation mode at every call, which walks all
+        its modules and costs more than the network itself on a small batch; here it is done
+        only when the network is in training mode. The rest is ``predict``'s: the network's
+        ``_predict`` without gradients, then clipping (or unscaling a squashed output) to the
+        action space.
+        """
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        with torch.no_grad():
+            tensor = policy._predict(torch.as_tensor(agent_obs, device=policy.device), deterministic)
+        action = tensor.cpu().numpy().reshape((-1, *self.spec.action_shape))
+        if policy.squash_output:
+            return policy.unscale_action(action)
+        space = policy.action_space
+        return np.clip(action, space.low, space.high)
+
+    @property
+    def base(self) -> BasePolicy | None:
+        """The base controller of a residual agent (None for a pure-RL agent)."""
+        return None if self.composition is None else self.composition.base
 
     def reset(self) -> None:
         """Clear the base controller's memory."""
-        if self.base is not None:
-            self.base.reset()
+        if self.composition is not None:
+            self.composition.base.reset()
 
 
 def _observation_size(env: Any) -> tuple[int, ...]:
