@@ -43,6 +43,7 @@ from agents.policy import (
     LearnedPolicy,
     PolicySpec,
     ResidualSpec,
+    make_env,
     make_training_envs,
     observation_shape,
     save_policy,
