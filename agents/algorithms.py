@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from gymnasium import spaces
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
@@ -72,6 +73,7 @@ def zero_last_layer(model: BaseAlgorithm) -> None:
 
     :raises ValueError: a model of another algorithm.
     """
+    layers: list[Any]
     if isinstance(model, SAC):
         layers = [model.actor.mu]
     elif isinstance(model, TD3):
@@ -113,7 +115,7 @@ def make_model(
     hyperparameters = dict(hyperparameters or {})
     check_hyperparameters(name, hyperparameters)
     if hyperparameters.get("action_noise") is not None:
-        size = int(np.prod(env.action_space.shape))
+        size = spaces.flatdim(env.action_space)
         std = float(hyperparameters["action_noise"])
         hyperparameters["action_noise"] = NormalActionNoise(np.zeros(size), np.full(size, std))
     model = algorithm_class(name)(

@@ -72,6 +72,7 @@ class NativeVecEnv(VecEnv):
                 self.reset_infos[i] = info
         self._reset_seeds()
         self._reset_options()
+        assert obs is not None  # num_envs >= 1, so there is at least one group
         return obs
 
     def step_async(self, actions: NDArray[Any]) -> None:

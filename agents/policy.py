@@ -229,7 +229,7 @@ class LearnedPolicy:
             if residual.observe_base:
                 agent_obs = extend_observation(batch, base_action)
         if self.vec_normalize is not None:
-            agent_obs = self.vec_normalize.normalize_obs(agent_obs)
+            agent_obs = np.asarray(self.vec_normalize.normalize_obs(agent_obs))
         action, _ = self.model.predict(agent_obs, deterministic=deterministic)
         if residual is not None:
             action = compose_action(base_action, action, residual.scale)
@@ -271,7 +271,7 @@ def load_policy(path: str | Path, env: Any = None) -> LearnedPolicy:
             f"{spec.action_shape}; its residual settings need {expected} and {(ACTION_SIZE,)}"
         )
     model = algorithm_class(spec.algorithm).load(zip_path, device="cpu")
-    got = (tuple(model.observation_space.shape), tuple(model.action_space.shape))
+    got = (tuple(model.observation_space.shape or ()), tuple(model.action_space.shape or ()))
     if got != (spec.observation_shape, spec.action_shape):
         raise ValueError(
             f"model {zip_path} has observation shape {got[0]} and action shape {got[1]}, but "

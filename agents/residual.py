@@ -141,10 +141,14 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         self.scale = check_scale(scale)
         self.observe_base = bool(observe_base)
         self.base = make_base_policy(base, env.unwrapped, base_options)
-        action_dim = int(np.prod(env.action_space.shape))
+        action_dim = spaces.flatdim(env.action_space)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
         if self.observe_base:
-            self.observation_space = extended_observation_space(env.observation_space, action_dim)
+            if not isinstance(env.observation_space, spaces.Box):
+                raise ValueError(f"observe_base needs a Box observation space, got {env.observation_space}")
+            self.observation_space = extended_observation_space(  # type: ignore[assignment]
+                env.observation_space, action_dim
+            )
         self.base_action = np.zeros(action_dim, dtype=np.float32)
 
     def _observe(self, obs: NDArray[np.float32], episode_start: bool) -> NDArray[np.float32]:
@@ -169,6 +173,7 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
             )
         applied = compose_action(self.base_action, residual, self.scale)
         clipped = bool(np.any(applied != _unclipped(self.base_action, residual, self.scale)))
-        obs, reward, terminated, truncated, info = self.env.step(applied)
+        # float64 on purpose: a zero residual passes the base action on bit for bit.
+        obs, reward, terminated, truncated, info = self.env.step(applied)  # type: ignore[arg-type]
         info["saturated"] = bool(info["saturated"] or clipped)
-        return self._observe(obs, False), reward, terminated, truncated, info
+        return self._observe(obs, False), float(reward), terminated, truncated, info

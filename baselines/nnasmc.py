@@ -144,4 +144,6 @@ class NNASMCPolicy(SMCPolicy):
         return super()._compensation(obs, angle_error, speed_error, qddot_d) + estimate
 
     def _learn(self, sliding: NDArray[np.float64], gate: NDArray[np.float64]) -> None:
+        if self._basis is None:
+            raise RuntimeError("the basis is computed by _compensation, which runs before _learn")
         self.network.adapt(self._basis, sliding, gate)

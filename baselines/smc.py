@@ -79,7 +79,7 @@ class SMCPolicy(ScriptedPolicy):
         self.dt = self.context.control_period
         self.outer = KinematicOuterLoop(robot, self.dt, self.options, self.memory)
         self.inertia = inertia_matrix(robot)
-        self.damping = np.linalg.solve(self.inertia, robot.friction * np.eye(4))
+        self.damping = np.asarray(np.linalg.solve(self.inertia, robot.friction * np.eye(4)), dtype=np.float64)
         self.lambda1 = np.asarray(self.options["lambda1"])
         self.lambda2 = np.asarray(self.options["lambda2"])
         self.surface = np.asarray(self.options["Lambda"])

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import partial
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,7 +44,15 @@ def _tanh(s: NDArray[np.float64], width: float) -> NDArray[np.float64]:
     return np.tanh(s / width)
 
 
-SWITCHING_FUNCTIONS: dict[str, Callable[[NDArray[np.float64], float], NDArray[np.float64]]] = {
+class SwitchingFunction(Protocol):
+    """``sgn(s)`` with a boundary layer ``width`` (which some kinds ignore)."""
+
+    def __call__(self, s: NDArray[np.float64], width: float) -> NDArray[np.float64]:
+        """``sgn`` of the sliding variables ``s``, ``(B, 4)``."""
+        ...
+
+
+SWITCHING_FUNCTIONS: dict[str, SwitchingFunction] = {
     "unit": _unit,
     "sign": _sign,
     "sat": _sat,

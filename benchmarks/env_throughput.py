@@ -142,7 +142,7 @@ def without_jit(report: Report, repeats: int, seconds: float) -> None:
     """The single-env loop and the native vector env at N = 1024, each in a subprocess with numba's
     JIT on and with ``NUMBA_DISABLE_JIT=1`` (the same kernel source run by the Python interpreter).
     """
-    loops = {
+    loops: dict[str, tuple[str, dict[str, Any], str]] = {
         "single env": ("single_env_rates", {"env_id": mecanum_gym.ENV_ID}, " steps/s"),
         "native vector env, N = 1024": (
             "vector_rates",

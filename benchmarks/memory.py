@@ -36,7 +36,8 @@ def peak_rss(num_envs: int) -> dict[str, float]:
         actions = np.random.default_rng(0).uniform(-1.0, 1.0, size=(num_envs, 4)).astype(np.float32)
         for _ in range(STEPS):
             env.step(actions)
-        array_bytes = sum(a.nbytes for a in vars(env.sim).values() if isinstance(a, np.ndarray)) / num_envs
+        sim = env.sim  # type: ignore[attr-defined]  # gym.make_vec returns the native vector env as is
+        array_bytes = sum(a.nbytes for a in vars(sim).values() if isinstance(a, np.ndarray)) / num_envs
     # Linux reports kilobytes, macOS bytes.
     scale = 1 if sys.platform == "darwin" else 1024
     return {

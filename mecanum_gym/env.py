@@ -138,7 +138,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
         self.render_mode = render_mode
         self.sim = BatchSimulator(self.scenario, self.config, 1)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        self.observation_space = observation_space(self.config.error_bound)
+        self.observation_space = observation_space(self.config.error_bound)  # type: ignore[assignment]
         self.metadata = {
             **self.metadata,
             "render_fps": round(min(50.0, 1.0 / self.config.control_period)),

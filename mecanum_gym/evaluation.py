@@ -142,6 +142,8 @@ def evaluate(
     reserved = [key for key in _RESERVED_ENV_KWARGS if key in env_kwargs]
     if reserved:
         raise ValueError(f"env_kwargs must not set {reserved}: evaluate sets them")
+    if isinstance(scenario, Mapping):
+        scenario = dict(scenario)
     env = MecanumTrackVectorEnv(num_envs=len(seeds), scenario=scenario, **env_kwargs)
     if isinstance(policy, type) or not isinstance(policy, Policy):  # a class is a factory
         if not callable(policy):
@@ -184,7 +186,7 @@ def _run(
     records["length"] = np.ones(n, dtype=np.int64)
     records["terminated"] = np.zeros(n, dtype=bool)
     obs, info = env.reset(seed=list(seeds))
-    robots = tuple(env.sim.robots)  # type: ignore[arg-type]
+    robots = tuple(robot for robot in env.sim.robots if robot is not None)  # every row was reset
     for key in RECORD_FIELDS:
         records[key][:, 0] = info[key]
     active = np.ones(n, dtype=bool)

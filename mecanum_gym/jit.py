@@ -31,7 +31,7 @@ def njit(**options: Any) -> Callable[[F], F]:
     def decorate(function: F) -> F:
         global _warned
         try:
-            return numba.njit(cache=True, **options)(function)  # type: ignore[no-any-return]
+            return numba.njit(cache=True, **options)(function)
         except RuntimeError as error:
             if "cannot cache" not in str(error):
                 raise
@@ -43,6 +43,6 @@ def njit(**options: Any) -> Callable[[F], F]:
                     f"writable folder to keep it ({error})",
                     stacklevel=2,
                 )
-            return numba.njit(cache=False, **options)(function)  # type: ignore[no-any-return]
+            return numba.njit(cache=False, **options)(function)
 
     return decorate

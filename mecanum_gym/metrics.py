@@ -46,7 +46,7 @@ limit.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,7 +69,6 @@ __all__ = [
     "heading_errors",
     "inferred_disturbance_window",
     "position_errors",
-    "student_t_quantile",
 ]
 
 DEFAULT_SETTLE_TIME = 5.0
@@ -414,109 +413,18 @@ class EpisodeRecorder:
         return out
 
 
-def _log_gamma_shift(z: float, s: float) -> float:
-    """``lgamma(z + s) - lgamma(z)`` without cancellation when ``z`` is large.
+def _student_t_quantile(p: float, df: int) -> float:
+    """The ``p`` quantile of Student's t distribution, from ``scipy.stats.t.ppf`` (imported here).
 
-    From Stirling's series ``lgamma(z) = (z - 1/2) ln z - z + ln(2 pi) / 2 + c(z)``,
-    ``c(z) = 1/(12 z) - 1/(360 z^3) + 1/(1260 z^5) - 1/(1680 z^7)``, accurate to 1e-20 for z >= 100.
+    :raises ImportError: scipy is not installed (the ``stats`` extra).
     """
-    if z < 100.0:
-        return math.lgamma(z + s) - math.lgamma(z)
-
-    def correction(w: float) -> float:
-        inv, inv2 = 1.0 / w, 1.0 / (w * w)
-        return inv * (1.0 / 12.0 - inv2 * (1.0 / 360.0 - inv2 * (1.0 / 1260.0 - inv2 / 1680.0)))
-
-    return (z - 0.5) * math.log1p(s / z) + s * math.log(z + s) - s + correction(z + s) - correction(z)
-
-
-def _regularized_beta(a: float, b: float, x: float, y: float) -> float:
-    """The regularized incomplete beta function ``I_x(a, b)``, by its continued fraction.
-
-    ``y = 1 - x`` is passed as well, computed without cancellation by the caller.
-    """
-    if x <= 0.0:
-        return 0.0
-    if y <= 0.0:
-        return 1.0
-    if x > (a + 1.0) / (a + b + 2.0):
-        return 1.0 - _regularized_beta(b, a, y, x)
-    # log(x^a y^b / (a B(a, b))), with log B(a, b) = lgamma(small) - (lgamma(big + small) - lgamma(big)).
-    log_x = math.log1p(-y) if y < 0.5 else math.log(x)
-    log_y = math.log1p(-x) if x < 0.5 else math.log(y)
-    small, big = min(a, b), max(a, b)
-    log_prefactor = a * log_x + b * log_y - math.log(a) - math.lgamma(small) + _log_gamma_shift(big, small)
-    # I_x = prefactor / (1 + d1 / (1 + d2 / (1 + ...))), evaluated with the modified Lentz method.
-    tiny = 1e-300
-    numerator, denominator, value = 1.0, 0.0, 1.0
-    for i in range(1, 10_000):
-        m = i // 2
-        if i % 2:
-            coeff = -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))
-        else:
-            coeff = m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m))
-        denominator = 1.0 + coeff * denominator
-        denominator = 1.0 / (denominator if abs(denominator) > tiny else tiny)
-        numerator = 1.0 + coeff / numerator
-        numerator = numerator if abs(numerator) > tiny else tiny
-        value *= numerator * denominator
-        if abs(numerator * denominator - 1.0) < 1e-15:
-            break
-    return math.exp(log_prefactor) / value
-
-
-def _invert_tail(tail: Callable[[float], float], target: float) -> float:
-    """The ``t >= 0`` where the decreasing ``tail(t)`` equals ``target`` in ``(0, 0.5]``, by bisection."""
-    low, high = 0.0, 1.0
-    while tail(high) > target:
-        low, high = high, 2.0 * high
-    for _ in range(200):
-        mid = 0.5 * (low + high)
-        if mid in (low, high):
-            break
-        if tail(mid) > target:
-            low = mid
-        else:
-            high = mid
-    return 0.5 * (low + high)
-
-
-#: Above this many degrees of freedom the quantile comes from its expansion around the normal one.
-_LARGE_DF = 1e4
-
-
-def student_t_quantile(p: float, df: float) -> float:
-    """The ``p`` quantile of Student's t distribution with ``df`` degrees of freedom.
-
-    The upper tail ``P(T > t) = I_{df / (df + t^2)}(df / 2, 1 / 2) / 2`` (regularized incomplete
-    beta function, by its continued fraction) is inverted by bisection. Above 1e4 degrees of
-    freedom, where the continued fraction converges slowly, the Cornish-Fisher expansion
-    ``t = z + g1(z) / df + g2(z) / df^2 + g3(z) / df^3`` around the normal quantile ``z`` is used
-    (Abramowitz and Stegun 26.7.5). The relative error is of order 1e-12 or less.
-
-    :param p: probability in ``(0, 1)``.
-    :param df: degrees of freedom, > 0.
-    :raises ValueError: ``p`` outside ``(0, 1)`` or ``df`` not a finite number > 0.
-    """
-    if not (0.0 < p < 1.0):
-        raise ValueError(f"p must be in (0, 1), got {p!r}")
-    if not (0.0 < df < math.inf):
-        raise ValueError(f"df must be a finite number > 0, got {df!r}")
-    target = min(p, 1.0 - p)  # exact: 1 - p has no rounding error for p >= 1/2
-    if df <= _LARGE_DF:
-
-        def tail(t: float) -> float:
-            return 0.5 * _regularized_beta(0.5 * df, 0.5, df / (df + t * t), t * t / (df + t * t))
-
-        t = _invert_tail(tail, target)
-    else:
-        z = _invert_tail(lambda z: 0.5 * math.erfc(z / math.sqrt(2.0)), target)
-        z2 = z * z
-        g1 = z * (z2 + 1.0) / 4.0
-        g2 = z * ((5.0 * z2 + 16.0) * z2 + 3.0) / 96.0
-        g3 = z * (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) / 384.0
-        t = z + (g1 + (g2 + g3 / df) / df) / df
-    return t if p >= 0.5 else -t
+    try:
+        from scipy.stats import t
+    except ImportError as error:
+        raise ImportError(
+            "the confidence intervals of aggregate_metrics need scipy: pip install 'mecanum-track[stats]'"
+        ) from error
+    return float(t.ppf(p, df))
 
 
 def aggregate_metrics(
@@ -537,6 +445,7 @@ def aggregate_metrics(
         Student t interval of the mean), "cvar", "n"}}``; ``std`` and ``ci95`` are NaN below two
         values, everything but ``n`` is NaN without any value.
     :raises ValueError: no episodes, episodes with different metrics, or a bad option.
+    :raises ImportError: two or more values of a metric and no scipy (the ``stats`` extra).
     """
     if len(episodes) == 0:
         raise ValueError("aggregate_metrics needs at least one episode")
@@ -561,6 +470,6 @@ def aggregate_metrics(
             stats["cvar"] = float(np.mean(worst[: max(1, math.ceil(cvar_fraction * n - 1e-9))]))
         if n >= 2:
             stats["std"] = 0.0 if ordered[0] == ordered[-1] else float(np.std(values, ddof=1))
-            stats["ci95"] = student_t_quantile(0.975, n - 1) * stats["std"] / math.sqrt(n)
+            stats["ci95"] = _student_t_quantile(0.975, n - 1) * stats["std"] / math.sqrt(n)
         out[name] = stats
     return out

@@ -94,15 +94,15 @@ def decode(obs: NDArray[np.floating]) -> DecodedObservation:
 
     :raises ValueError: the last axis is not of size 15.
     """
-    obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-    if obs.ndim != 2 or obs.shape[-1] != OBS_SIZE:
+    batch: NDArray[np.float64] = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+    if batch.ndim != 2 or batch.shape[-1] != OBS_SIZE:
         raise ValueError(
-            f"expected observations of shape (15,) or (B, 15) (MecanumTrack-v0 layout), got {obs.shape}"
+            f"expected observations of shape (15,) or (B, 15) (MecanumTrack-v0 layout), got {batch.shape}"
         )
     return DecodedObservation(
-        pose_error=obs[:, 0:3],
-        heading=np.arctan2(obs[:, 4], obs[:, 3]),
-        ref_velocity=obs[:, 5:8],
-        ref_acceleration=obs[:, 8:11],
-        wheel_speeds=obs[:, 11:15] / WHEEL_SPEED_SCALE,
+        pose_error=batch[:, 0:3],
+        heading=np.arctan2(batch[:, 4], batch[:, 3]),
+        ref_velocity=batch[:, 5:8],
+        ref_acceleration=batch[:, 8:11],
+        wheel_speeds=batch[:, 11:15] / WHEEL_SPEED_SCALE,
     )

@@ -62,7 +62,8 @@ class SimulationConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             check_real(getattr(self, f.name), f.name)
-        if isinstance(self.physics_substeps, float) and not self.physics_substeps.is_integer():
+        substeps: Any = self.physics_substeps
+        if isinstance(substeps, float) and not substeps.is_integer():
             raise ValueError(f"physics_substeps must be a whole number, got {self.physics_substeps!r}")
         object.__setattr__(self, "physics_substeps", int(self.physics_substeps))
         if self.physics_substeps < 1:
@@ -156,7 +157,7 @@ class BatchSimulator:
                 f"{RK4_STABILITY_LIMIT / rate:.4g} s"
             )
 
-    def load(self, rows: Sequence[int], draws: Sequence[EpisodeDraw]) -> None:
+    def load(self, rows: Sequence[int] | NDArray[np.integer], draws: Sequence[EpisodeDraw]) -> None:
         """Start new episodes on ``rows`` from ``draws`` (robot at rest at the drawn pose)."""
         for i, draw in zip(rows, draws, strict=True):
             if draw.disturbances.shape != self.dist.shape[1:]:

@@ -90,6 +90,7 @@ def test_extend_observation_appends_the_clipped_base_action() -> None:
 
 
 @pytest.mark.parametrize("base", ["nnasmc", "pid", "smc"])
+@pytest.mark.slow
 def test_zero_residual_reproduces_the_base_controller_bit_for_bit(base: str) -> None:
     bare = gym.make(mecanum_gym.ENV_ID, scenario="randomized", duration=3.0)
     policy = baselines.make(base, bare.unwrapped)
@@ -162,6 +163,7 @@ def test_wrapper_rejects_options_with_a_policy_object() -> None:
 
 
 @pytest.mark.parametrize("algorithm", ["sac", "td3", "ppo"])
+@pytest.mark.slow
 def test_zeroed_actor_outputs_exactly_zero(algorithm: str) -> None:
     venv = make_vec_env(lambda: ResidualWrapper(MecanumTrackEnv(), ConstantPolicy()), n_envs=1, seed=0)
     model = make_model(algorithm, venv, {"policy_kwargs": {"net_arch": [16, 16]}}, seed=0, zero_init=True)

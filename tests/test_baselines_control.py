@@ -307,6 +307,7 @@ def weight_norm_per_lap(sigma: float, laps: int) -> tuple[np.ndarray, float]:
     return maxima, sliding
 
 
+@pytest.mark.slow
 def test_nnasmc_weights_stay_bounded_with_sigma_modification_and_drift_without() -> None:
     """Five laps of a plant the network cannot represent exactly (friction 5x the nominal).
 

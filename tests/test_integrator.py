@@ -106,6 +106,7 @@ def test_rk4_converges_at_fourth_order() -> None:
 
 
 @pytest.mark.parametrize("scenario", ["paper", "randomized"])
+@pytest.mark.slow
 def test_default_step_is_within_a_micrometre_of_a_fine_step_solution(scenario: str) -> None:
     """A whole episode in closed loop: default physics step vs 1e-5 s, same equations."""
     coarse = closed_loop_poses(MecanumTrackEnv(scenario))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any
 
 import gymnasium as gym
@@ -18,7 +19,6 @@ from mecanum_gym.metrics import (
     batch_metrics,
     episode_metrics,
     inferred_disturbance_window,
-    student_t_quantile,
 )
 
 
@@ -317,15 +317,19 @@ def test_aggregate_of_few_episodes() -> None:
         aggregate_metrics([{"iae": 1.0}], cvar_fraction=0.0)
 
 
-@pytest.mark.parametrize("df", [0.5, 1, 2, 3, 4, 7, 29, 99, 1000, 9999, 10001, 1e6, 1e12])
-def test_student_t_quantile_matches_scipy(df: float) -> None:
-    for p in (1e-6, 0.025, 0.3, 0.5, 0.6, 0.9, 0.975, 0.995, 1 - 1e-9):
-        assert student_t_quantile(p, df) == pytest.approx(stats.t.ppf(p, df), rel=1e-11, abs=1e-14)
+@pytest.mark.parametrize("n", [2, 3])
+def test_the_confidence_interval_uses_the_t_quantile_of_n_minus_1_degrees(n: int) -> None:
+    # Closed forms of the 0.975 quantile: Cauchy (1 degree), tan(pi (p - 1/2)); 2 degrees,
+    # (2p - 1) / sqrt(2 p (1 - p)).
+    p = 0.975
+    quantile = math.tan(math.pi * (p - 0.5)) if n == 2 else (2 * p - 1) / math.sqrt(2 * p * (1 - p))
+    values = [1.0, 3.0, 8.0][:n]
+    ci95 = aggregate_metrics([{"iae": v} for v in values])["iae"]["ci95"]
+    assert ci95 == pytest.approx(quantile * np.std(values, ddof=1) / math.sqrt(n), rel=1e-12)
 
 
-@pytest.mark.parametrize(
-    ("p", "df", "message"), [(0.0, 5, "p must"), (1.0, 5, "p must"), (0.9, 0, "df must")]
-)
-def test_student_t_quantile_rejects_bad_arguments(p: float, df: float, message: str) -> None:
-    with pytest.raises(ValueError, match=message):
-        student_t_quantile(p, df)
+def test_without_scipy_the_interval_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "scipy.stats", None)
+    assert aggregate_metrics([{"iae": 1.0}])["iae"]["mean"] == 1.0  # one value: no interval needed
+    with pytest.raises(ImportError, match=r"mecanum-track\[stats\]"):
+        aggregate_metrics([{"iae": 1.0}, {"iae": 2.0}])

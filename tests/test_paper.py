@@ -45,6 +45,7 @@ def table_ranks(table: str) -> dict[str, dict[str, int]]:
     return ranks
 
 
+@pytest.mark.slow
 def test_the_paper_table_reports_the_ranking_recomputed_from_single_envs() -> None:
     recomputed = {controller: single_env_metrics(controller) for controller in baselines.CONTROLLERS}
     expected: dict[str, dict[str, int]] = {}
@@ -75,6 +76,7 @@ def test_rank_controllers_ties_nan_and_direction() -> None:
 
 
 @pytest.mark.parametrize("duration", [3.0, 12.0])
+@pytest.mark.slow
 def test_mecanum_paper_writes_the_figures_and_metrics(
     duration: float, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -68,6 +68,7 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert tests.strip() in (ROOT / ".ci" / "run").read_text()
 
 
+@pytest.mark.slow
 def test_the_env_and_the_controllers_run_without_the_rl_stack() -> None:
     """The layering of the packages: mecanum_gym imports neither baselines nor agents, and
     neither it nor baselines needs torch or Stable-Baselines3."""

@@ -74,6 +74,7 @@ def test_seed_list_and_rows_are_independent_of_the_batch() -> None:
     np.testing.assert_array_equal(obs_batch[1], obs_alone[0])
 
 
+@pytest.mark.slow
 def test_large_batches_take_the_parallel_kernel_and_give_the_same_rows() -> None:
     from mecanum_gym import kernel
 
