@@ -2,21 +2,17 @@
 
 ::
 
-    mecanum-paper --out DIR [--control-period 0.01|0.001]
-    mecanum-paper --robustness --out DIR [--seeds 100]
+    mecanum-paper --out DIR [--control-period 0.01|0.001] [--scenario paper|FILE.yaml]
+    mecanum-paper --robustness --out DIR [--seeds 100] [--scenario NAME|FILE.yaml ...]
 
-The first form runs PID, SMC and NNASMC (:func:`baselines.make`) on the ``paper`` scenario (seed 0;
-the scenario has no random part) and writes the paper's figures as PNG files:
-
-- ``fig2_trajectory.png``: the circle, the reference and the three responses;
-- ``fig3_disturbance_zoom.png``: a zoom on the path during the disturbance (10-16 s), where the
-  largest error of that window occurs;
-- ``fig4_x_error.png`` and ``fig5_y_error.png``: ``x_d - x`` and ``y_d - y`` against time, over
-  the whole run and after the start transient;
-- ``fig6_torques.png``: the four wheel torques of each controller;
-
-and ``metrics.json`` (``{controller: {metric: value}}``, the metrics of :mod:`mecanum_gym.metrics`),
-and prints the table of :func:`paper_table`, with each controller's rank on each metric.
+The first form runs PID, SMC and NNASMC (:func:`baselines.make`) on the ``paper`` scenario (or the
+one given; seed 0, the scenario has no random part) and writes the paper's figures as PNG files
+(see :func:`plot_paper_figures`): ``fig2_trajectory.png`` (the path and the start transient),
+``fig3_disturbance_zoom.png`` (around the largest error during the disturbance),
+``fig4_x_error.png`` and ``fig5_y_error.png`` (the errors against time) and ``fig6_torques.png``
+(the wheel torques and the torque limit); and ``metrics.json`` (``{controller: {metric: value}}``,
+the metrics of :mod:`mecanum_gym.metrics`), and prints the table of :func:`paper_table`, with
+each controller's rank on each metric.
 
 ``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, 100
 seeds each by default (every seed draws another plant, start or disturbance), and writes
@@ -37,7 +33,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.patches import Rectangle
+from numpy.typing import NDArray
 
 from baselines import CONTROLLERS
 from mecanum_gym.evaluation import EvaluationResult
@@ -158,27 +154,61 @@ def paper_table(metrics: Mapping[str, Mapping[str, float]], names: Sequence[str]
     return "\n".join(lines)
 
 
+_STYLES = {"pid": "-", "smc": "--", "nnasmc": ":"}
+
+#: Figure 6's last column shows the torques of this many last control steps, one by one.
+TORQUE_ZOOM_STEPS = 25
+
+
+def _style(name: str) -> dict[str, Any]:
+    """Colour, line style and legend label of a controller's curves."""
+    return {"color": _COLORS.get(name), "ls": _STYLES.get(name, "-"), "label": _LABELS.get(name, name)}
+
+
 def _shade_window(ax: Axes, window: tuple[float, float] | None) -> None:
     if window is not None:
         ax.axvspan(*window, color="0.9", zorder=0, label="disturbance")
 
 
 def _plot_paths(
-    ax: Axes, reference: np.ndarray, traces: Mapping[str, Mapping[str, Any]], masks: Sequence[Any]
+    ax: Axes,
+    reference: NDArray[np.float64],
+    traces: Mapping[str, Mapping[str, Any]],
+    keep: NDArray[np.bool_] | None = None,
+    origin: NDArray[np.float64] | None = None,
+    scale: float = 1.0,
 ) -> None:
-    """The reference and each controller's path, each cut by its mask of records."""
-    ax.plot(*reference[masks[0], :2].T, "k-", lw=1.0, label="reference")
-    for (name, trace), mask in zip(traces.items(), masks, strict=True):
-        ax.plot(*trace["pose"][mask, :2].T, color=_COLORS.get(name), lw=1.0, label=_LABELS.get(name, name))
+    """The reference (wide, grey, underneath) and each controller's path, in distinct line styles.
+
+    :param keep: the records to draw (the same for every controller); None: all.
+    :param origin: subtracted from the positions before ``scale`` multiplies them.
+    """
+    shift = np.zeros(2) if origin is None else origin
+    rows = slice(None) if keep is None else keep
+    ax.plot(*((reference[rows, :2] - shift) * scale).T, color="0.7", lw=4.0, label="reference", zorder=1)
+    for name, trace in traces.items():
+        ax.plot(*((trace["pose"][rows, :2] - shift) * scale).T, lw=1.4, zorder=2, **_style(name))
 
 
-def _path_axes(ax: Axes, title: str) -> None:
+def _path_axes(ax: Axes, title: str, unit: str = "m") -> None:
     ax.set_title(title)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel(f"x [{unit}]")
+    ax.set_ylabel(f"y [{unit}]")
+    ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
+
+
+def _worst_error(traces: Mapping[str, Mapping[str, Any]], window: tuple[float, float]) -> tuple[int, float]:
+    """The record index and size of the largest position error inside ``window``, any controller."""
+    best_index, best_error = 0, -1.0
+    for trace in traces.values():
+        inside = (trace["time"] >= window[0]) & (trace["time"] <= window[1])
+        errors = np.where(inside, position_errors(trace["pose"], trace["reference"]), -1.0)
+        index = int(np.argmax(errors))
+        if errors[index] > best_error:
+            best_index, best_error = index, float(errors[index])
+    return best_index, best_error
 
 
 def plot_paper_figures(
@@ -186,90 +216,146 @@ def plot_paper_figures(
 ) -> list[Path]:
     """Write the figures 2 to 6 of the paper experiment into ``out``; their paths.
 
-    Without a disturbance in the run (a ``duration`` below 10 s), figure 3 shows the whole path.
+    - Figure 2: the whole path (the three controllers coincide at this scale) and, beside it, the
+      start transient, where the position error exceeds 1 cm; a circle marks figure 3's place.
+    - Figure 3: the paths around the largest position error inside the disturbance window, in mm
+      from the reference at that time, with each controller's position at that time marked.
+    - Figures 4 and 5: the x and y errors over the whole run, in mm, and below on the same time
+      axis in micrometres, scaled to the errors from ``settle_time`` on.
+    - Figure 6: the wheel torques of each controller with the torque limit, and beside them
+      wheel 1 over the last :data:`TORQUE_ZOOM_STEPS` steps, where the chattering shows step by
+      step.
 
-    :param results: :func:`run_paper`'s results (with records).
-    :param settle_time: figures 4 and 5 show the errors from this time on as well, s.
+    Without a disturbance in the run (a ``duration`` below 10 s), figure 3 shows the end of the run.
+
+    :param results: :func:`run_paper`'s results (with records), all of one scenario and length.
+    :param settle_time: figures 4 and 5 scale their lower panel to the errors from this time on, s.
     """
     traces = {name: result.episode_records(0) for name, result in results.items()}
     first = next(iter(traces.values()))
-    reference = first["reference"]
-    window = inferred_disturbance_window(first["time"], first["disturbance"])
-    everything = [slice(None)] * len(traces)
-    inside = everything
-    if window is not None:
-        # Figure 3 zooms on a square around the reference where the largest error of the window
-        # occurs, four times that error wide each side, so that millimetre errors show.
-        inside = [(t["time"] >= window[0]) & (t["time"] <= window[1]) for t in traces.values()]
-        errors = np.stack(
-            [
-                np.where(m, position_errors(t["pose"], t["reference"]), 0.0)
-                for t, m in zip(traces.values(), inside, strict=True)
-            ]
-        )
-        worst = np.unravel_index(np.argmax(errors), errors.shape)
-        half = max(4.0 * float(errors[worst]), 1e-3)
-        low, high = reference[worst[1], :2] - half, reference[worst[1], :2] + half
-    paths = []
+    time, reference = first["time"], first["reference"]
+    scenario = next(iter(results.values())).scenario
+    window = inferred_disturbance_window(time, first["disturbance"])
+    paths: list[Path] = []
 
     def save(fig: Figure, name: str) -> None:
         fig.tight_layout()
         paths.append(out / name)
         fig.savefig(paths[-1], dpi=120)
 
-    fig = Figure(figsize=(6.0, 6.0))
-    ax = fig.add_subplot()
-    _plot_paths(ax, reference, traces, everything)
-    ax.plot(*first["pose"][0, :2], "ko", ms=4, label="start")
+    # Figure 3's place: the largest error during the disturbance, or the end of the run.
     if window is not None:
-        ax.add_patch(Rectangle(tuple(low), *(high - low), fill=False, ls="--", ec="tab:red", label="fig. 3"))
-    _path_axes(ax, "Tracking the circle")
+        worst, error = _worst_error(traces, window)
+        where = f"the largest error during the disturbance ({window[0]:.0f}-{window[1]:.0f} s)"
+    else:
+        worst, error = (
+            len(time) - 1,
+            max(float(position_errors(t["pose"], t["reference"])[-1]) for t in traces.values()),
+        )
+        where = "the end of the run (no disturbance in it)"
+    half = max(4.0 * error, 1e-3)
+    centre = reference[worst, :2]
+
+    fig = Figure(figsize=(12.0, 6.0))
+    whole, start = fig.subplots(1, 2)
+    _plot_paths(whole, reference, traces)
+    whole.plot(*first["pose"][0, :2], "ko", ms=4, label="start")
+    whole.plot(*centre, "o", ms=16, mfc="none", mec="tab:red", mew=1.5, label="fig. 3")
+    path_name = scenario.trajectory.name.replace("_", " ")
+    _path_axes(whole, f"Tracking the {path_name} (the three paths coincide at this scale)")
+    transient = np.zeros(len(time), dtype=bool)
+    for trace in traces.values():
+        transient |= position_errors(trace["pose"], trace["reference"]) > 0.01
+    above = np.flatnonzero(transient)
+    end = int(above[-1]) + 1 if above.size else len(time)
+    _plot_paths(start, reference, traces, np.arange(len(time)) < end)
+    start.plot(*first["pose"][0, :2], "ko", ms=4, label="start")
+    _path_axes(start, f"The start transient, t = 0-{time[end - 1]:.1f} s (error above 1 cm)")
     save(fig, "fig2_trajectory.png")
 
-    fig = Figure(figsize=(6.0, 6.0))
+    fig = Figure(figsize=(6.5, 6.5))
     ax = fig.add_subplot()
-    _plot_paths(ax, reference, traces, inside)
-    if window is None:
-        _path_axes(ax, "No disturbance in this run: the whole path")
-    else:
-        ax.set_xlim(low[0], high[0])
-        ax.set_ylim(low[1], high[1])
-        _path_axes(ax, f"During the disturbance, {window[0]:.2f}-{window[1]:.2f} s")
+    near = np.abs(np.arange(len(time)) - worst) <= max(
+        1, int(np.ceil(4 * half / max(1e-9, _speed(reference, worst))))
+    )
+    _plot_paths(ax, reference, traces, near, origin=centre, scale=1e3)
+    ax.plot(0.0, 0.0, "o", color="0.4", ms=7, label=f"reference at t = {time[worst]:.2f} s", zorder=3)
+    for name, trace in traces.items():
+        offset = (trace["pose"][worst, :2] - centre) * 1e3
+        ax.plot(*offset, "o", ms=6, color=_COLORS.get(name), zorder=4)
+    ax.set_xlim(-half * 1e3, half * 1e3)
+    ax.set_ylim(-half * 1e3, half * 1e3)
+    _path_axes(ax, f"Around t = {time[worst]:.2f} s, {where}", unit="mm")
+    ax.set_title(f"Around t = {time[worst]:.2f} s,\n{where}", fontsize="medium")
+    ax.set_xlabel(f"x {'-' if centre[0] >= 0 else '+'} {abs(centre[0]):.4f} m [mm]")
+    ax.set_ylabel(f"y {'-' if centre[1] >= 0 else '+'} {abs(centre[1]):.4f} m [mm]")
     save(fig, "fig3_disturbance_zoom.png")
 
     for axis, label, name in ((0, "x", "fig4_x_error.png"), (1, "y", "fig5_y_error.png")):
-        # Above, the whole run; below, after the start transient, on its own scale.
-        fig = Figure(figsize=(7.0, 6.0))
-        for ax, start in zip(fig.subplots(2, 1), (0.0, settle_time), strict=True):
+        fig = Figure(figsize=(7.5, 6.5))
+        upper, lower = fig.subplots(2, 1, sharex=True)
+        settled = time >= settle_time
+        largest = 0.0
+        for ax, scale in ((upper, 1e3), (lower, 1e6)):
             _shade_window(ax, window)
             for controller, trace in traces.items():
-                keep = trace["time"] >= start
-                error = trace["reference"][keep, axis] - trace["pose"][keep, axis]
-                color, legend = _COLORS.get(controller), _LABELS.get(controller, controller)
-                ax.plot(trace["time"][keep], error, color=color, lw=1.0, label=legend)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel(f"{label}_d - {label} [m]")
+                error = trace["reference"][:, axis] - trace["pose"][:, axis]
+                ax.plot(trace["time"], error * scale, lw=1.1, **_style(controller))
+                if ax is lower and settled.any():
+                    largest = max(largest, float(np.abs(error[trace["time"] >= settle_time]).max()) * scale)
             ax.grid(True, alpha=0.3)
-        fig.axes[0].set_title(f"Tracking error in {label}; below, from t = {settle_time:g} s")
-        fig.axes[0].legend(loc="best", fontsize="small")
+        upper.set_ylabel(f"{label}_d - {label} [mm]")
+        upper.set_title(f"Tracking error in {label}")
+        upper.legend(loc="best", fontsize="small")
+        lower.set_ylabel(f"{label}_d - {label} [µm]")
+        lower.set_xlabel("t [s]")
+        if largest > 0.0:
+            lower.set_ylim(-1.15 * largest, 1.15 * largest)
+        lower.set_title(f"The same in µm, scaled to the errors from t = {settle_time:g} s on")
+        lower.set_xlim(time[0], time[-1])
         save(fig, name)
 
-    fig = Figure(figsize=(12.0, 2.4 * len(traces) + 0.6))
-    axes = fig.subplots(len(traces), 4, sharex=True, sharey=True, squeeze=False)
+    limit = scenario.torque_limit
+    fig = Figure(figsize=(15.0, 2.4 * len(traces) + 0.6))
+    axes = fig.subplots(len(traces), 5, squeeze=False, gridspec_kw={"width_ratios": [1, 1, 1, 1, 1.1]})
+    last = slice(max(1, len(time) - TORQUE_ZOOM_STEPS), None)
     for row, (controller, trace) in enumerate(traces.items()):
+        color, name = _COLORS.get(controller), _LABELS.get(controller, controller)
         for wheel in range(4):
             ax = axes[row, wheel]
+            ax.sharex(axes[0, 0])
+            ax.sharey(axes[0, 0])
             _shade_window(ax, window)
-            ax.plot(trace["time"][1:], trace["torque"][1:, wheel], color=_COLORS.get(controller), lw=0.8)
+            ax.plot(trace["time"][1:], trace["torque"][1:, wheel], color=color, lw=0.6)
+            for bound in (-limit, limit):
+                ax.axhline(
+                    bound, color="tab:red", ls="--", lw=0.9, label="torque limit" if bound > 0 else None
+                )
             ax.grid(True, alpha=0.3)
             if row == 0:
                 ax.set_title(f"wheel {wheel + 1}")
             if row == len(traces) - 1:
                 ax.set_xlabel("t [s]")
             if wheel == 0:
-                ax.set_ylabel(f"{_LABELS.get(controller, controller)}\ntorque [N m]")
+                ax.set_ylabel(f"{name}\ntorque [N m]")
+        ax = axes[row, 4]
+        ax.step(
+            trace["time"][last], trace["torque"][last, 0], where="pre", color=color, lw=1.0, marker=".", ms=3
+        )
+        ax.grid(True, alpha=0.3)
+        if row == 0:
+            ax.set_title(f"wheel 1, the last {TORQUE_ZOOM_STEPS} steps")
+        if row == len(traces) - 1:
+            ax.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="upper right", fontsize="small")
     save(fig, "fig6_torques.png")
     return paths
+
+
+def _speed(reference: NDArray[np.float64], index: int) -> float:
+    """Distance the reference moves per record around ``index``, m."""
+    low, high = max(0, index - 1), min(len(reference) - 1, index + 1)
+    return float(np.hypot(*(reference[high, :2] - reference[low, :2]))) / max(1, high - low)
 
 
 def run_robustness(
