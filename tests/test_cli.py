@@ -55,6 +55,12 @@ def test_an_unusable_out_is_one_error_line_and_exit_2(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     main, args = COMMANDS[command]
+
+    def computed(*args: object, **kwargs: object) -> None:
+        raise AssertionError("computed before --out was checked")
+
+    for module, name in (("evaluate", "evaluate_all"), ("paper", "evaluate_all"), ("train", "_learn")):
+        monkeypatch.setattr(f"train.{module}.{name}", computed)
     if case == "existing file":
         out = tmp_path / "results"
         out.write_text("not a folder")

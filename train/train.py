@@ -6,8 +6,10 @@
                   [--out DIR] [--resume CHECKPOINT]
 
 The YAML config (read with ``yaml.safe_load``, see :class:`TrainConfig`) names the algorithm and
-its hyperparameters, the env, the residual composition and the evaluation schedule. A run writes
-into ``DIR`` (default ``runs/<name>_s<seed>``):
+its hyperparameters, the env (its scenario may be a YAML scenario file), the residual composition
+and the evaluation schedule. Everything is checked before ``DIR`` is created (see
+:func:`prepare_run`); bad input ends with one ``mecanum-train: error:`` line and exit status 2.
+A run writes into ``DIR`` (default ``runs/<name>_s<seed>``):
 
 - ``tb/``: TensorBoard logs (SB3's and ``eval/*``),
 - ``checkpoints/``: periodic checkpoints (with the replay buffer and VecNormalize if asked),
