@@ -270,7 +270,7 @@ class LearnedPolicy:
             start = None if episode_start is None else np.atleast_1d(np.asarray(episode_start, dtype=bool))
             agent_obs = self.composition.observe(batch, start)
         if self.vec_normalize is not None:
-            agent_obs = self.vec_normalize.normalize_obs(agent_obs)
+            agent_obs = np.asarray(self.vec_normalize.normalize_obs(agent_obs))
         action = self._model_action(agent_obs, deterministic)
         if self.composition is not None:
             action = self.composition.compose(action)
@@ -337,7 +337,7 @@ def load_policy(path: str | Path, env: Any = None) -> LearnedPolicy:
             f"{spec.action_shape}; its residual settings need {expected} and {(ACTION_SIZE,)}"
         )
     model = algorithm_class(spec.algorithm).load(zip_path, device="cpu")
-    got = (tuple(model.observation_space.shape), tuple(model.action_space.shape))
+    got = (tuple(model.observation_space.shape or ()), tuple(model.action_space.shape or ()))
     if got != (spec.observation_shape, spec.action_shape):
         raise ValueError(
             f"model {zip_path} has observation shape {got[0]} and action shape {got[1]}, but "

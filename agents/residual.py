@@ -228,4 +228,4 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
                 f"residual action must have shape {self.action_space.shape}, got {residual.shape}"
             )
         obs, reward, terminated, truncated, info = self.env.step(self.composition.compose(residual[None])[0])
-        return self._observe(obs, False), reward, terminated, truncated, info
+        return self._observe(obs, False), float(reward), terminated, truncated, info

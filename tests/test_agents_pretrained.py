@@ -2,11 +2,11 @@ from __future__ import annotations
 
 import fnmatch
 import json
+import tomllib
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import tomllib
 
 import agents
 import baselines
