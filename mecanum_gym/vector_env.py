@@ -99,7 +99,7 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             self._rngs[i] = rng
         return rng
 
-    @property
+    @property  # type: ignore[misc]  # read-only, as SyncVectorEnv's
     def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
         """Each robot's generator, as ``SyncVectorEnv.np_random``."""
         return tuple(self._rng(i) for i in range(self.num_envs))
@@ -111,7 +111,8 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         return tuple(self._seeds)
 
     def _load(self, rows: NDArray[np.intp], options: dict[str, Any] | None) -> None:
-        self.sim.load(rows, [self.scenario.draw(self._rng(i), options) for i in rows])
+        indices = [int(i) for i in rows]
+        self.sim.load(indices, [self.scenario.draw(self._rng(i), options) for i in indices])
 
     def reset(
         self,
