@@ -142,14 +142,18 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | Argument               | Default    | Meaning                                              |
     |------------------------|------------|------------------------------------------------------|
     | scenario               | "paper"    | preset name, mapping or ``Scenario``                 |
-    | control_period         | 0.01       | s between actions                                    |
-    | physics_substeps       | 1          | RK4 steps per control period                         |
+    | control_period         | 0.01       | s between actions, >= 1e-5 (*)                       |
+    | physics_substeps       | 1          | RK4 steps per control period, step >= 1e-6 s (*)     |
     | error_bound            | 3.0        | m, termination bound                                 |
     | reward_position_scale  | 0.1        | ``sigma_p``, m                                       |
     | reward_heading_scale   | 0.1        | ``sigma_phi``, rad                                   |
     | reward_effort_weight   | 0.05       | ``c_u``                                              |
     | reward_rate_weight     | 0.0        | ``c_du``                                             |
     | render_mode            | None       | ``"rgb_array"`` or ``"human"`` (pygame, see below)   |
+
+    (*) ``mecanum_gym.simulator.SimulationConfig`` says why: below 1e-5 s no drive updates a torque
+    and the integrator is checked no finer; below a 1e-6 s physics step RK4's error is under float64
+    round-off. The upper bound is RK4's stability for the scenario's robots.
 
     Any field of ``mecanum_gym.Scenario`` (``trajectory``, ``disturbances``, ``uncertainty``,
     ``sensor_noise``, ``robot``, ``torque_limit``, ``duration``, ``initial_offset``,
