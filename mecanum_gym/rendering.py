@@ -155,6 +155,7 @@ class Renderer:
         self._reference_xy: list[tuple[float, float]] = []
         self._last: tuple[NDArray[np.float64], ...] | None = None
         self._lo = self._hi = np.zeros(2)
+        self._view: tuple[float, float, float, float] | None = None  # of the records, made on demand
         self._fonts: dict[int, Any] = {}
         self._window: Any = None
         self._clock: Any = None
@@ -194,6 +195,7 @@ class Renderer:
 
     def _append(self, *last: NDArray[np.float64]) -> None:
         self._last = last
+        self._view = None
         self._robot_xy.append((float(last[0][0]), float(last[0][1])))
         self._reference_xy.append((float(last[1][0]), float(last[1][1])))
 
@@ -203,11 +205,13 @@ class Renderer:
 
         The frame shows at least this box, centred, at the largest scale that fits it.
         """
-        lo = np.minimum(self._path_lo, self._lo) - self._margin
-        hi = np.maximum(self._path_hi, self._hi) + self._margin
-        lo = np.floor(lo / _VIEW_QUANTUM) * _VIEW_QUANTUM
-        hi = np.ceil(hi / _VIEW_QUANTUM) * _VIEW_QUANTUM
-        return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+        if self._view is None:
+            lo = np.minimum(self._path_lo, self._lo) - self._margin
+            hi = np.maximum(self._path_hi, self._hi) + self._margin
+            lo = np.floor(lo / _VIEW_QUANTUM) * _VIEW_QUANTUM
+            hi = np.ceil(hi / _VIEW_QUANTUM) * _VIEW_QUANTUM
+            self._view = float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+        return self._view
 
     @property
     def scale(self) -> float:

@@ -247,10 +247,11 @@ def episode_length(env: gym.Env) -> int:
 
 
 def test_the_earlier_of_time_limit_and_own_truncation_ends_the_episode() -> None:
-    kwargs = {"scenario": "nominal", "control_period": 0.001}  # 30000 steps of its own
+    kwargs = {"scenario": "nominal", "duration": 31.0}  # 3100 steps of its own
     assert episode_length(gym.make(mecanum_gym.ENV_ID, **kwargs)) == 3000  # the TimeLimit wins
-    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=30_000, **kwargs)) == 30_000
-    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=-1, **kwargs)) == 30_000
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=5000, **kwargs)) == 3100
+    assert episode_length(gym.make(mecanum_gym.ENV_ID, max_episode_steps=-1, **kwargs)) == 3100
+    assert episode_length(MecanumTrackEnv(**kwargs)) == 3100  # no TimeLimit without gym.make
     short = {"scenario": "nominal", "duration": 0.5}
     assert episode_length(gym.make(mecanum_gym.ENV_ID, **short)) == 50  # the env's own wins
 
