@@ -17,23 +17,45 @@ __all__ = ["BatchMemory", "apply_matrix", "sum_last"]
 
 _add_reduce = np.add.reduce
 
+#: From this many sums on, sums of fewer than 8 terms are spelt out (see :func:`sum_last`).
+_SPELT_OUT_FROM = 200
+
 
 def sum_last(values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``values.sum(axis=-1)``: the same reduction, called without ``ndarray.sum``'s Python wrapper.
+    """``values.sum(axis=-1)``, bit for bit, computed the faster way for the shape.
 
-    On arrays of a few entries a numpy call is mostly overhead, and the wrapper adds to it.
+    numpy reduces a last axis of fewer than 8 entries in order, from zero:
+    ``((0 + x_0) + x_1) + ...``. For a few sums one call of the reduction (without
+    ``ndarray.sum``'s Python wrapper) is cheapest; for many, the reduction's set-up per sum
+    dominates, and the same additions spelt out, each over every sum at once, are faster. numpy
+    sums longer axes pairwise; they are always reduced.
     """
-    return _add_reduce(values, -1)
+    n = values.shape[-1]
+    if n >= 8 or values.size < _SPELT_OUT_FROM * n:
+        return _add_reduce(values, -1)
+    total = 0.0 + values[..., 0]
+    for j in range(1, n):
+        total += values[..., j]
+    return total
 
 
 def apply_matrix(matrix: NDArray[np.float64], vectors: NDArray[np.float64]) -> NDArray[np.float64]:
     """``matrix @ v`` for every row ``v`` of ``vectors``, bit for bit independent of the batch size.
 
+    The products are summed as :func:`sum_last` sums them; many sums are spelt out without
+    forming the array of every product.
+
     :param matrix: shape ``(m, n)``.
     :param vectors: shape ``(B, ..., n)``.
     :return: shape ``(B, ..., m)``.
     """
-    return sum_last(vectors[..., None, :] * matrix)
+    rows, n = matrix.shape
+    if n >= 8 or vectors.size * rows < _SPELT_OUT_FROM * n:
+        return _add_reduce(vectors[..., None, :] * matrix, -1)
+    total = 0.0 + vectors[..., 0, None] * matrix[:, 0]
+    for j in range(1, n):
+        total += vectors[..., j, None] * matrix[:, j]
+    return total
 
 
 class BatchMemory:

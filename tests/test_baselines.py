@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import baselines
 import mecanum_gym  # noqa: F401  (registers the env)
+from baselines.batch import apply_matrix, sum_last
 
 CONTROLLERS = baselines.CONTROLLERS
 
@@ -273,9 +274,10 @@ def test_evaluate_policy_runs_and_matches_a_manual_rollout(name: str) -> None:
     assert returns == pytest.approx([total, total], rel=1e-6)
 
 
+@pytest.mark.parametrize("num_envs", [4, 70])  # 70: every row-wise product sums term by term
 @pytest.mark.parametrize("name", CONTROLLERS)
-def test_batched_policy_in_the_vector_env_matches_single_envs_bit_for_bit(name: str) -> None:
-    seed, num_envs, steps = 11, 4, 130
+def test_batched_policy_in_the_vector_env_matches_single_envs_bit_for_bit(name: str, num_envs: int) -> None:
+    seed, steps = 11, 130
     kwargs = {"scenario": "randomized", "duration": 0.5}
     vector = gym.make_vec("MecanumTrack-v0", num_envs=num_envs, **kwargs)
     policy = baselines.make(name, vector)
@@ -296,6 +298,20 @@ def test_batched_policy_in_the_vector_env_matches_single_envs_bit_for_bit(name: 
         single = gym.make("MecanumTrack-v0", **kwargs)
         expected = rollout_actions(baselines.make(name, single), single, seed + i, len(applied[i]))
         assert np.array_equal(np.array(applied[i]), expected), f"robot {i}"
+
+
+@pytest.mark.parametrize("batch", [1, 3, 20, 70, 300])
+def test_row_wise_sums_equal_numpy_reductions_bit_for_bit(batch: int) -> None:
+    rng = np.random.default_rng(batch)
+    for matrix_shape, middle in (((12, 3), (2,)), ((3, 3), ()), ((9, 4), ()), ((4, 4), (5,)), ((9, 16), ())):
+        matrix = rng.normal(size=matrix_shape) * (rng.random(matrix_shape) < 0.7)
+        vectors = rng.normal(size=(batch, *middle, matrix_shape[1])) * 10.0 ** rng.integers(-8, 8)
+        vectors[rng.random(vectors.shape) < 0.2] = 0.0
+        vectors[rng.random(vectors.shape) < 0.2] = -0.0  # the sign of a zero sum is part of the result
+        products = vectors[..., None, :] * matrix
+        expected = np.add.reduce(products, axis=-1)
+        assert apply_matrix(matrix, vectors).tobytes() == expected.tobytes(), matrix_shape
+        assert sum_last(products).tobytes() == expected.tobytes(), matrix_shape
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
