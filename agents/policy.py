@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
@@ -270,16 +271,23 @@ class LearnedPolicy:
         """``model.predict(agent_obs, deterministic=deterministic)[0]`` for a batch, bit for bit.
 
         SB3's ``predict`` switches the network to evaluation mode at every call, which walks all
-        its modules and costs more than the network itself on a small batch; here it is done
-        only when the network is in training mode. The rest is ``predict``'s: the network's
-        ``_predict`` without gradients, then clipping (or unscaling a squashed output) to the
-        action space.
+        its modules, and PPO's builds the action distribution to take its mode; on a small batch
+        each costs more than the network itself. Here the mode is switched only when the network
+        is in training mode, and a deterministic PPO action is read from the action net. The
+        rest is ``predict``'s: no gradients, then clipping (or unscaling a squashed output) to
+        the action space.
         """
         policy = self.model.policy
         if policy.training:
             policy.set_training_mode(False)
         with torch.no_grad():
-            tensor = policy._predict(torch.as_tensor(agent_obs, device=policy.device), deterministic)
+            obs = torch.as_tensor(agent_obs, device=policy.device)
+            if deterministic and isinstance(getattr(policy, "action_dist", None), DiagGaussianDistribution):
+                # The mode of PPO's diagonal Gaussian is its mean, the action net's output.
+                features = policy.extract_features(obs, policy.pi_features_extractor)
+                tensor = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            else:
+                tensor = policy._predict(obs, deterministic)
         action = tensor.cpu().numpy().reshape((-1, *self.spec.action_shape))
         if policy.squash_output:
             return policy.unscale_action(action)

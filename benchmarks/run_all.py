@@ -27,7 +27,15 @@ import numpy as np
 import stable_baselines3 as sb3
 import torch
 
-from benchmarks import env_throughput, evaluation_speed, memory, sb3_throughput, startup
+from benchmarks import (
+    controller_calls,
+    env_throughput,
+    evaluation_speed,
+    memory,
+    residual_throughput,
+    sb3_throughput,
+    startup,
+)
 from benchmarks.timing import Report
 
 
@@ -47,6 +55,10 @@ class Settings:
     :param ppo_n_steps: PPO rollout length per env.
     :param ppo_rollouts: PPO rollouts per run.
     :param ppo_rounds: parts in which the two PPO runs alternate.
+    :param residual_envs: envs of the residual rollouts and trainings.
+    :param residual_ppo_timesteps: steps of each residual PPO run at ``residual_envs`` envs.
+    :param shipped_ppo_timesteps: steps of the residual PPO run as shipped (4 envs).
+    :param residual_sac_timesteps: steps of each residual SAC run.
     """
 
     repeats: int
@@ -61,6 +73,10 @@ class Settings:
     ppo_n_steps: int
     ppo_rollouts: int
     ppo_rounds: int
+    residual_envs: int
+    residual_ppo_timesteps: int
+    shipped_ppo_timesteps: int
+    residual_sac_timesteps: int
 
 
 FULL = Settings(
@@ -76,6 +92,10 @@ FULL = Settings(
     ppo_n_steps=64,
     ppo_rollouts=120,
     ppo_rounds=6,
+    residual_envs=64,
+    residual_ppo_timesteps=131_072,
+    shipped_ppo_timesteps=40_960,
+    residual_sac_timesteps=15_000,
 )
 QUICK = Settings(
     repeats=5,
@@ -90,6 +110,10 @@ QUICK = Settings(
     ppo_n_steps=64,
     ppo_rollouts=8,
     ppo_rounds=2,
+    residual_envs=64,
+    residual_ppo_timesteps=4096,
+    shipped_ppo_timesteps=4096,
+    residual_sac_timesteps=6280,
 )
 
 #: Every target, for the summary of those a run leaves out (a section or a size not run).
@@ -98,6 +122,8 @@ TARGETS = (
     "native vector env at N = 16384 >= 2M env-steps/s",
     "native vs sync at N = 16384 >= 20x",
     "evaluation of 3 controllers x 100 seeds <= 10 s end to end",
+    "residual rollout at 64 envs >= 20x DummyVecEnv",
+    "residual PPO end to end >= 3x today's path",
 )
 
 
@@ -128,6 +154,18 @@ def main(argv: list[str] | None = None) -> None:
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
         "evaluation": lambda r, s: evaluation_speed.evaluation(r, 100, s.eval_repeats, s.eval_fresh_repeats),
         "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts, s.ppo_rounds),
+        "controllers": lambda r, s: controller_calls.controller_calls(r, s.repeats, s.seconds),
+        "residual": lambda r, s: residual_throughput.residual_rollout(
+            r, s.residual_envs, s.repeats, s.seconds
+        ),
+        "residual_training": lambda r, s: residual_throughput.residual_ppo_and_sac(
+            r,
+            s.residual_envs,
+            s.residual_ppo_timesteps,
+            s.shipped_ppo_timesteps,
+            s.residual_sac_timesteps,
+            quick=s is QUICK,
+        ),
     }
     titles = {
         "single": "Single env (gym.make), fixed action, reset on done",
@@ -137,6 +175,9 @@ def main(argv: list[str] | None = None) -> None:
         "memory": "Memory (peak RSS, one process per N)",
         "evaluation": "Batched evaluation",
         "sb3": "SB3 PPO throughput (torch threads = 1)",
+        "controllers": "Scripted controllers: one predict call",
+        "residual": "Residual rollouts: random residuals on NNASMC",
+        "residual_training": "Residual PPO and SAC end to end (mecanum-train's train(), torch threads = 1)",
     }
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

@@ -1,0 +1,241 @@
+"""Residual RL over the native vector env against SB3's ``DummyVecEnv`` of ``ResidualWrapper`` envs.
+
+Two measurements, both with the env and the residual composition of a shipped config
+(``train/configs/residual_ppo.yaml``: NNASMC as the base controller, its action observed, 15 s
+episodes of the ``randomized`` scenario):
+
+- rollout throughput: the training envs as ``mecanum-train`` builds them
+  (``agents.make_training_envs``, monitor included) stepped with pre-drawn uniform random
+  residuals, the two paths alternating repetition by repetition, with the bare native adapter
+  (zero-residual composition left out) as the peer;
+- training end to end: ``train.train.train`` run on a shipped config with ``vec_env: native`` and
+  ``vec_env: dummy`` (and the config exactly as shipped), with the time split into collecting
+  rollouts, the algorithm's updates, the periodic evaluations (which run inside the rollouts,
+  from a callback, and are counted apart) and the rest (set-up, checkpoints, saving).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+import train.train as training
+from agents.algorithms import algorithm_class
+from agents.native_vec_env import make_native_vec_env
+from agents.policy import make_training_envs
+from benchmarks.timing import ROOT, Report, Sample, calibrate, interleaved
+from train.train import TrainConfig, load_config
+
+CONFIGS = ROOT / "train" / "configs"
+
+
+class RolloutLoop:
+    """A training vec env stepped with pre-drawn random residuals.
+
+    :param make: builds the vec env.
+    :param seconds: the duration of one repetition, s.
+    """
+
+    def __init__(self, make: Callable[[], Any], seconds: float, seed: int = 0) -> None:
+        self.venv = make()
+        self.venv.reset()
+        self._rng = np.random.default_rng(seed)
+        self._actions: list[np.ndarray] = []
+        self.steps = calibrate(self._run, seconds)
+        self._run(self.steps)  # draws the rest of the actions
+
+    def _run(self, steps: int) -> float:
+        while len(self._actions) < steps:
+            self._actions.append(
+                self._rng.uniform(-1.0, 1.0, size=(self.venv.num_envs, 4)).astype(np.float32)
+            )
+        venv, actions = self.venv, self._actions
+        start = time.perf_counter()
+        for k in range(steps):
+            venv.step(actions[k])
+        return time.perf_counter() - start
+
+    def rate(self) -> float:
+        """Env-steps per second of one repetition."""
+        return self.steps * self.venv.num_envs / self._run(self.steps)
+
+
+def residual_rollout(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
+    """Env-steps per second of both training paths and of the bare native adapter."""
+    config = load_config(CONFIGS / "residual_ppo.yaml")
+    makers = {
+        "ResidualVecEnv (native, as mecanum-train builds it)": lambda: make_training_envs(
+            config.env, config.residual, num_envs, seed=0
+        ),
+        "DummyVecEnv of Monitor(ResidualWrapper(env))": lambda: make_training_envs(
+            config.env, config.residual, num_envs, seed=0, native=False
+        ),
+        "peer: NativeVecEnv alone (no base controller)": lambda: make_native_vec_env(
+            num_envs, seed=0, physical_info=False, **config.env
+        ),
+    }
+    loops = [RolloutLoop(make, seconds) for make in makers.values()]
+    samples = interleaved([loop.rate for loop in loops], repeats)
+    for loop in loops:
+        loop.venv.close()
+    for label, sample in zip(makers, samples, strict=True):
+        report.line(f"{label}, {num_envs} envs", sample.format(" env-steps/s"))
+    native, dummy, bare = samples
+    ratios = Sample(tuple(a / b for a, b in zip(native.values, dummy.values, strict=True)))
+    report.line("ratio ResidualVecEnv / DummyVecEnv (per rep pair)", ratios.format("x", prefixes=False))
+    report.line("ResidualVecEnv / bare native adapter", f"{native.median / bare.median:.2f}x (medians)")
+    report.check(
+        f"residual rollout at {num_envs} envs >= 20x DummyVecEnv",
+        f"{ratios.median:.1f}x",
+        ratios.median >= 20,
+    )
+
+
+@contextmanager
+def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
+    """Seconds spent in the algorithm's ``collect_rollouts`` and ``train`` and in the evaluations.
+
+    Evaluations called from within a rollout (the periodic ones, from a callback) are taken out
+    of its time. The methods are wrapped on the algorithm's class for the duration.
+    """
+    cls = algorithm_class(algorithm)
+    seconds = {"rollouts": 0.0, "updates": 0.0, "evaluations": 0.0}
+    inside = {"rollout": False}
+    originals = {name: cls.__dict__.get(name) for name in ("collect_rollouts", "train")}
+    collect, update, evaluate = cls.collect_rollouts, cls.train, training.evaluate_model
+
+    def timed_collect(self: Any, *args: Any, **kwargs: Any) -> Any:
+        start, before = time.perf_counter(), seconds["evaluations"]
+        inside["rollout"] = True
+        try:
+            return collect(self, *args, **kwargs)
+        finally:
+            inside["rollout"] = False
+            seconds["rollouts"] += time.perf_counter() - start - (seconds["evaluations"] - before)
+
+    def timed_update(self: Any, *args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return update(self, *args, **kwargs)
+        finally:
+            seconds["updates"] += time.perf_counter() - start
+
+    def timed_evaluate(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return evaluate(*args, **kwargs)
+        finally:
+            seconds["evaluations"] += time.perf_counter() - start
+
+    cls.collect_rollouts, cls.train = timed_collect, timed_update
+    training.evaluate_model = timed_evaluate
+    try:
+        yield seconds
+    finally:
+        training.evaluate_model = evaluate
+        for name, original in originals.items():
+            if original is None:
+                delattr(cls, name)
+            else:
+                setattr(cls, name, original)
+
+
+def timed_training(config: TrainConfig) -> dict[str, float]:
+    """Train ``config`` into a temporary directory; wall seconds in total and per phase."""
+    torch.set_num_threads(1)
+    with (
+        tempfile.TemporaryDirectory() as out,
+        phase_clock(config.algorithm) as seconds,
+        contextlib.redirect_stdout(io.StringIO()),  # SB3's training log
+    ):
+        start = time.perf_counter()
+        training.train(config, Path(out) / "run", progress_bar=False)
+        total = time.perf_counter() - start
+    return {"total": total, **seconds, "other": total - sum(seconds.values())}
+
+
+def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
+    """A copy of ``config`` with some fields (or hyperparameters, given as ``hyperparameters``) changed."""
+    values = {f.name: getattr(config, f.name) for f in fields(config)}
+    hyperparameters = {**config.hyperparameters, **changes.pop("hyperparameters", {})}
+    return TrainConfig(**{**values, **changes, "hyperparameters": hyperparameters})
+
+
+def residual_training(
+    report: Report,
+    name: str,
+    runs: dict[str, dict[str, Any]],
+    ratios: list[tuple[str, str]],
+    target: tuple[str, float] | None = None,
+) -> None:
+    """Train ``train/configs/<name>.yaml`` once per entry of ``runs`` (label: config changes).
+
+    Prints each run's env-steps per second and where its time went, then the speed-up of each
+    pair ``(a, b)`` of ``ratios``; ``target = (text, x)`` checks the first pair against ``x``.
+    """
+    config = load_config(CONFIGS / f"{name}.yaml")
+    rates = {}
+    for label, changes in runs.items():
+        run = with_changes(config, **changes)
+        seconds = timed_training(run)
+        rates[label] = run.timesteps / seconds["total"]
+        parts = ", ".join(
+            f"{phase} {seconds[phase]:.1f} s" for phase in ("rollouts", "updates", "evaluations", "other")
+        )
+        report.line(f"{name}: {label}", f"{rates[label]:.0f} env-steps/s")
+        report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} s: {parts}")
+    for a, b in ratios:
+        report.line(f"{name}: ratio {a} / {b}", f"{rates[a] / rates[b]:.2f}x")
+    if target is not None:
+        a, b = ratios[0]
+        ratio = rates[a] / rates[b]
+        report.check(target[0], f"{ratio:.2f}x", ratio >= target[1])
+
+
+def residual_ppo_and_sac(
+    report: Report, num_envs: int, ppo_timesteps: int, shipped_timesteps: int, sac_timesteps: int, quick: bool
+) -> None:
+    """Residual PPO and residual SAC trained end to end on both paths, and PPO as shipped today.
+
+    PPO keeps its shipped hyperparameters (``quick``: rollouts of 32 steps per env instead of
+    1024). SAC at ``num_envs`` envs does ``num_envs`` gradient steps where the shipped single env
+    does one, which keeps the shipped one gradient step per two transitions.
+    """
+    native, dummy = f"native, {num_envs} envs", f"DummyVecEnv, {num_envs} envs"
+    ppo = {"n_envs": num_envs, "timesteps": ppo_timesteps}
+    if quick:
+        ppo["hyperparameters"] = {"n_steps": 32}
+    today = "today: shipped config (DummyVecEnv, 4 envs)"
+    residual_training(
+        report,
+        "residual_ppo",
+        {
+            native: ppo,
+            dummy: {**ppo, "vec_env": "dummy"},
+            today: {"vec_env": "dummy", "timesteps": shipped_timesteps},
+        },
+        [(native, today), (native, dummy)],
+        target=("residual PPO end to end >= 3x today's path", 3.0),
+    )
+    sac = {"n_envs": num_envs, "timesteps": sac_timesteps, "hyperparameters": {"gradient_steps": num_envs}}
+    shipped = "shipped config (DummyVecEnv, 1 env)"
+    residual_training(
+        report,
+        "residual_sac",
+        {
+            native: sac,
+            dummy: {**sac, "vec_env": "dummy"},
+            shipped: {"vec_env": "dummy", "timesteps": sac_timesteps},
+        },
+        [(native, shipped), (native, dummy)],
+    )
