@@ -11,7 +11,10 @@ a Markdown table (policy x scenario, mean +- half-width of the 95 % confidence i
 main metrics, and the number of early terminations) and writes ``DIR/episodes.csv`` (one row per
 policy, scenario and seed) and ``DIR/summary.json`` (the aggregate of every metric).
 
-A policy is a controller name of :mod:`baselines` (``pid``, ``smc``, ``nnasmc``) or the path of a
+A policy is a controller name of :mod:`baselines` (``pid``, ``smc``, ``nnasmc``), a controller with
+options (``nnasmc:path/to/options.yaml``, ``nnasmc:tuned`` for the options ``mecanum-tune`` wrote
+for the scenario evaluated), the best scripted controller of a scenario (``best``, ``best:SCENARIO``;
+see :mod:`train.tuned`), or the path of a
 model saved by ``mecanum-train`` (a ``.zip``, loaded by :func:`agents.load_policy`). Loading a
 model zip or a VecNormalize pickle runs code from it: evaluate only files you trust.
 """
@@ -101,14 +104,21 @@ def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
 
 
 def resolve_policy(spec: str) -> NamedPolicy:
-    """A controller name of :data:`baselines.CONTROLLERS`, or the path of a saved model.
+    """A controller name, a name of :func:`train.tuned.tuned_policy`, or the path of a saved model.
 
-    :raises ValueError: neither a controller name nor an existing file.
+    Controller names are :data:`baselines.CONTROLLERS`; the tuned names are ``nnasmc:path.yaml``,
+    ``nnasmc:tuned``, ``best`` and ``best:SCENARIO``.
+
+    :raises ValueError: none of these, or a tuned name whose files are missing or malformed.
     """
     from baselines import CONTROLLERS
+    from train.tuned import tuned_policy
 
     if spec in CONTROLLERS:
         return NamedPolicy(spec, partial(scripted_policy, spec))
+    tuned = tuned_policy(spec)
+    if tuned is not None:
+        return NamedPolicy(spec, tuned)
     if Path(spec).is_file():
         return NamedPolicy(spec, partial(load_learned_policy, spec))
     raise ValueError(

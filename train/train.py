@@ -348,11 +348,17 @@ def check_output(out: str | Path, resume: str | Path | None) -> None:
 
 
 def train(
-    config: TrainConfig, out: str | Path, *, resume: str | Path | None = None, progress_bar: bool = True
+    config: TrainConfig,
+    out: str | Path,
+    *,
+    resume: str | Path | None = None,
+    progress_bar: bool = True,
+    callbacks: Sequence[BaseCallback] = (),
 ) -> BaseAlgorithm:
     """Train (or resume) the run of ``config`` into ``out``; returns the final model.
 
     :param resume: a checkpoint zip; training continues its step count up to ``config.timesteps``.
+    :param callbacks: more SB3 callbacks, called after the checkpoint and the evaluation of a step.
     :raises FileNotFoundError: the checkpoint does not exist.
     :raises ValueError: see :func:`check_output`, or the checkpoint is already at
         ``config.timesteps`` or beyond.
@@ -399,6 +405,7 @@ def train(
             save_vecnormalize=config.normalize,
         ),
         TrackingEvalCallback(config, out),
+        *callbacks,
     ]
     model.learn(
         total_timesteps=config.timesteps - model.num_timesteps,
