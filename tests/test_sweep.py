@@ -237,3 +237,9 @@ def test_a_short_tuning_study_writes_options_that_beat_or_equal_the_default(
     assert again == record
     with pytest.raises(ValueError, match="already holds a study"):
         run_study("nnasmc", "paper", trials=5, study_dir=tmp_path / "study", **kwargs)
+
+
+def test_the_shipped_sweep_file_loads() -> None:
+    sweep = load_sweep(ROOT / "train" / "configs" / "sweeps" / "residual_seeds.yaml")
+    assert list(sweep.training) == ["residual_ppo", "residual_sac"] and sweep.seeds == [0, 1, 2, 3, 4]
+    assert sweep.test.seeds == list(range(10_000, 10_100)) and sweep.baseline == "best:randomized"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 from pathlib import Path
 
@@ -151,3 +152,21 @@ def test_comparisons_across_training_seeds_against_an_independent_computation() 
     assert "| a | final | paper | 4 | 1 | 4 ± 6.5 | 2.5 | 0.5 |" in table
     with pytest.raises(ValueError, match="unknown metric"):
         compare_runs("a", "final", "paper", "rmse", scores, 0, "b", [1.0])
+
+
+def test_the_pareto_figure_has_every_policy_and_the_front(tmp_path: Path) -> None:
+    from train.pareto import main as pareto_main
+
+    out = tmp_path / "pareto"
+    args = ["--scenario", "paper", "--seeds", "0", "--policy", "pid", "nnasmc", "--outer-kp", "2", "4", "8"]
+    assert pareto_main([*args, "--out", str(out)]) == 0
+    assert (out / "pareto_paper.png").stat().st_size > 10_000
+    with (out / "pareto.csv").open() as file:
+        points = {
+            row["policy"]: (float(row["control_energy"]), float(row["settled_rmse"]))
+            for row in csv.DictReader(file)
+        }
+    assert list(points) == ["pid", "nnasmc", "nnasmc outer_kp=2", "nnasmc outer_kp=4", "nnasmc outer_kp=8"]
+    assert points["nnasmc outer_kp=4"] == points["nnasmc"]  # 4 is the default outer-loop gain
+    assert points["nnasmc outer_kp=2"] != points["nnasmc outer_kp=8"]
+    assert pareto_main(["--scenario", "moon", "--out", str(out)]) == 2
