@@ -16,7 +16,10 @@ A scenario is a preset name or a YAML file holding a scenario mapping (read with
 ``yaml.safe_load``, checked as keyword arguments are, see :func:`train.cli.load_scenario_file`);
 a file is labelled by its path in the table and files.
 
-A policy is a controller name of :mod:`baselines` (``pid``, ``smc``, ``nnasmc``) or the path of a
+A policy is a controller name of :mod:`baselines` (``pid``, ``smc``, ``nnasmc``), a controller with
+options (``nnasmc:path/to/options.yaml``, ``nnasmc:tuned`` for the options ``mecanum-tune`` wrote
+for the scenario evaluated), the best scripted controller of a scenario (``best``, ``best:SCENARIO``;
+see :mod:`train.tuned`), or the path of a
 model saved by ``mecanum-train`` (a ``.zip``, loaded by :func:`agents.load_policy`). Loading a
 model zip or a VecNormalize pickle runs code from it: evaluate only files you trust.
 """

@@ -67,14 +67,21 @@ def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
 
 
 def resolve_policy(spec: str) -> NamedPolicy:
-    """A controller name of :data:`baselines.CONTROLLERS`, or the path of a saved model.
+    """A controller name, a name of :func:`train.tuned.tuned_policy`, or the path of a saved model.
 
-    :raises ValueError: neither a controller name nor an existing file.
+    Controller names are :data:`baselines.CONTROLLERS`; the tuned names are ``nnasmc:path.yaml``,
+    ``nnasmc:tuned``, ``best`` and ``best:SCENARIO``.
+
+    :raises ValueError: none of these, or a tuned name whose files are missing or malformed.
     """
     from baselines import CONTROLLERS
+    from train.tuned import tuned_policy
 
     if spec in CONTROLLERS:
         return NamedPolicy(spec, partial(scripted_policy, spec))
+    tuned = tuned_policy(spec)
+    if tuned is not None:
+        return NamedPolicy(spec, tuned)
     if Path(spec).is_file():
         return NamedPolicy(spec, partial(load_learned_policy, spec))
     raise ValueError(

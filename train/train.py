@@ -424,15 +424,21 @@ def prepare_run(
 
 
 def train(
-    config: TrainConfig, out: str | Path, *, resume: str | Path | None = None, progress_bar: bool = True
+    config: TrainConfig,
+    out: str | Path,
+    *,
+    resume: str | Path | None = None,
+    progress_bar: bool = True,
+    callbacks: Sequence[BaseCallback] = (),
 ) -> BaseAlgorithm:
     """Train (or resume) the run of ``config`` into ``out``; returns the final model.
 
     :param resume: a checkpoint zip; training continues its step count up to ``config.timesteps``.
+    :param callbacks: more SB3 callbacks, called after the checkpoint and the evaluation of a step.
     :raises FileNotFoundError: the checkpoint does not exist.
     :raises ValueError: see :func:`prepare_run`.
     """
-    return _learn(config, Path(out), prepare_run(config, out, resume), resume, progress_bar)
+    return _learn(config, Path(out), prepare_run(config, out, resume), resume, progress_bar, callbacks)
 
 
 def _learn(
@@ -441,6 +447,7 @@ def _learn(
     model: BaseAlgorithm | None,
     resume: str | Path | None,
     progress_bar: bool,
+    callbacks: Sequence[BaseCallback],
 ) -> BaseAlgorithm:
     """Train the run prepared by :func:`prepare_run` (``model``: the loaded checkpoint, or None)."""
     torch.set_num_threads(1)
@@ -474,6 +481,7 @@ def _learn(
             save_vecnormalize=config.normalize,
         ),
         TrackingEvalCallback(config, out),
+        *callbacks,
     ]
     model.learn(
         total_timesteps=config.timesteps - model.num_timesteps,
