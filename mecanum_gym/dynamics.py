@@ -29,6 +29,7 @@ from mecanum_gym.layout import (
     S_X,
     S_Y,
     U_DISTURBANCE,
+    U_DRY_FRICTION,
 )
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -38,9 +39,10 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
-    ``M qddot + D qdot = tau - tau_d``, ``pdot = Rot(phi) F qdot``, with ``tau`` the motor torques
-    that :func:`~mecanum_gym.actuator.actuator_derivative` wrote to ``out[S_IMPULSE:]`` and
-    ``tau_d`` the disturbance torques of ``u``; ``t`` is not used (the model is time-invariant).
+    ``M qddot + D qdot = tau - tau_d + tau_c``, ``pdot = Rot(phi) F qdot``, with ``tau`` the motor
+    torques that :func:`~mecanum_gym.actuator.actuator_derivative` wrote to ``out[S_IMPULSE:]``,
+    ``tau_d`` the disturbance and ``tau_c`` the dry friction torques of ``u``; ``t`` is not used
+    (the model is time-invariant).
     """
     w = S_WHEEL_SPEED
     friction = plant[P_FRICTION]
@@ -48,6 +50,8 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
         acc = 0.0
         for j in range(4):
             net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
+            if u[U_DRY_FRICTION + j] != 0.0:
+                net += u[U_DRY_FRICTION + j]
             acc += plant[P_MINV + 4 * i + j] * (net - friction * x[w + j])
         out[w + i] = acc
     f = P_FKIN

@@ -4,9 +4,8 @@ The torque command is held over the period (zero-order hold). The time-varying d
 evaluated at the stage times, so a smooth disturbance keeps the fourth order; white noise is
 held over the control period. A physics step that contains a jump of the disturbance (a window
 edge, a square wave's switch) is split at the jump. The robot enters only through
-:func:`mecanum_gym.dynamics.derivative`, the state size and, after each Runge-Kutta step, the
-implicit step of the dry friction (:func:`mecanum_gym.actuator.coulomb_step`, first order: a
-Lie splitting).
+:func:`mecanum_gym.dynamics.derivative`, the state size and the dry friction (see
+:func:`step_piece`).
 """
 
 from __future__ import annotations
@@ -16,48 +15,52 @@ import numpy as np
 
 from mecanum_gym.actuator import coulomb_step
 from mecanum_gym.dynamics import derivative
-from mecanum_gym.layout import INPUT_SIZE, S_IMPULSE, STATE_SIZE, U_DISTURBANCE, U_TORQUE
+from mecanum_gym.layout import (
+    INPUT_SIZE,
+    P_COULOMB,
+    S_IMPULSE,
+    S_WHEEL_SPEED,
+    STATE_SIZE,
+    U_DISTURBANCE,
+    U_DRY_FRICTION,
+    U_TORQUE,
+)
 from mecanum_gym.signals import next_edge, smooth_disturbance
 
 #: Rows of the scratch array the integrator uses; its columns must hold a state and an input.
-WORK_ROWS = 10
-WORK_COLS = max(STATE_SIZE, INPUT_SIZE, 9)
+WORK_ROWS = 11
+WORK_COLS = max(STATE_SIZE, INPUT_SIZE)
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
 @_jit
-def _set_inputs(u: np.ndarray, disturbance: np.ndarray, inputs: np.ndarray) -> None:
-    """``inputs = (u, disturbance)`` in the ``U_*`` layout."""
+def _set_inputs(u: np.ndarray, disturbance: np.ndarray, dry: np.ndarray, inputs: np.ndarray) -> None:
+    """``inputs = (u, disturbance, dry)`` in the ``U_*`` layout."""
     for j in range(4):
         inputs[U_TORQUE + j] = u[j]
         inputs[U_DISTURBANCE + j] = disturbance[j]
+        inputs[U_DRY_FRICTION + j] = dry[j]
 
 
 @_jit
-def rk4_piece(
-    x: np.ndarray,
-    u: np.ndarray,
+def disturbance_stages(
+    dist: np.ndarray,
     ta: float,
     tb: float,
-    plant: np.ndarray,
-    dist: np.ndarray,
     noise: np.ndarray,
     weight: float,
     mean_dist: np.ndarray,
     mean_windowed: np.ndarray,
-    work: np.ndarray,
+    stages: np.ndarray,
 ) -> None:
-    """One classical RK4 step of ``x`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
+    """The disturbance at the stage times ``ta``, ``(ta + tb) / 2``, ``tb`` of a piece into ``stages[0:3]``.
 
     Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist``, and
     that of its deterministic (windowed) terms alone to ``mean_windowed``.
     """
-    n = STATE_SIZE
-    h = tb - ta
-    k1, k2, k3, k4, tmp = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n]
-    d0, dm, d1, inputs = work[5, :4], work[6, :4], work[7, :4], work[8, :INPUT_SIZE]
-    mid = ta + 0.5 * h
+    d0, dm, d1 = stages[0], stages[1], stages[2]
+    mid = ta + 0.5 * (tb - ta)
     smooth_disturbance(dist, ta, mid, d0)
     smooth_disturbance(dist, mid, mid, dm)
     smooth_disturbance(dist, tb, mid, d1)
@@ -67,21 +70,89 @@ def rk4_piece(
         dm[j] += noise[j]
         d1[j] += noise[j]
         mean_dist[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
-    _set_inputs(u, d0, inputs)
+
+
+@_jit
+def rk4_piece(
+    x: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    plant: np.ndarray,
+    stages: np.ndarray,
+    dry: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One classical RK4 step of ``x`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
+
+    ``stages`` holds the disturbance at ``ta``, the midpoint and ``tb``; ``dry`` the dry friction
+    torques, held over the piece.
+    """
+    n = STATE_SIZE
+    h = tb - ta
+    k1, k2, k3, k4, tmp = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n]
+    inputs = work[5, :INPUT_SIZE]
+    mid = ta + 0.5 * h
+    _set_inputs(u, stages[0], dry, inputs)
     derivative(ta, x, inputs, plant, k1)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * h * k1[i]
-    _set_inputs(u, dm, inputs)
+    _set_inputs(u, stages[1], dry, inputs)
     derivative(mid, tmp, inputs, plant, k2)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * h * k2[i]
     derivative(mid, tmp, inputs, plant, k3)
     for i in range(n):
         tmp[i] = x[i] + h * k3[i]
-    _set_inputs(u, d1, inputs)
+    _set_inputs(u, stages[2], dry, inputs)
     derivative(tb, tmp, inputs, plant, k4)
     for i in range(n):
         x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@_jit
+def step_piece(
+    x: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    plant: np.ndarray,
+    stages: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """Advance ``x`` over one piece, with the dry friction if the plant has any.
+
+    While every wheel turns the same way over the piece, the dry friction ``-F_c sign(qdot)`` is a
+    held torque of the RK4 step (fourth order). If a wheel is at rest at the start or its speed
+    changes sign, the piece is done again without it, followed by the implicit stick-slip step
+    :func:`~mecanum_gym.actuator.coulomb_step` (first order, at the stops only).
+    """
+    dry, saved = work[6, :4], work[7, :STATE_SIZE]
+    fc = plant[P_COULOMB]
+    for j in range(4):
+        dry[j] = 0.0
+    if fc <= 0.0:
+        rk4_piece(x, u, ta, tb, plant, stages, dry, work)
+        return
+    moving = True
+    for j in range(4):
+        speed = x[S_WHEEL_SPEED + j]
+        moving = moving and speed != 0.0
+        dry[j] = -fc if speed > 0.0 else fc
+    for i in range(STATE_SIZE):
+        saved[i] = x[i]
+    if moving:
+        rk4_piece(x, u, ta, tb, plant, stages, dry, work)
+        for j in range(4):
+            moving = moving and (x[S_WHEEL_SPEED + j] > 0.0) == (dry[j] < 0.0) and x[S_WHEEL_SPEED + j] != 0.0
+        if moving:
+            return
+    for i in range(STATE_SIZE):
+        x[i] = saved[i]
+    for j in range(4):
+        dry[j] = 0.0
+    rk4_piece(x, u, ta, tb, plant, stages, dry, work)
+    coulomb_step(x, plant, tb - ta)
 
 
 @_jit
@@ -107,6 +178,7 @@ def integrate_control_period(
     computed from the step index, so the end of one physics step is bit for bit the start of the
     next. ``work`` is scratch space, ``(WORK_ROWS, WORK_COLS)``.
     """
+    stages = work[8:11, :4]
     for j in range(4):
         mean_dist[j] = 0.0
         mean_windowed[j] = 0.0
@@ -116,6 +188,6 @@ def integrate_control_period(
         tb = (step + (n + 1.0) / substeps) * dt
         while ta < tb:
             te = next_edge(dist, ta, tb)
-            rk4_piece(x, u, ta, te, plant, dist, noise, (te - ta) / dt, mean_dist, mean_windowed, work)
-            coulomb_step(x, plant, te - ta)
+            disturbance_stages(dist, ta, te, noise, (te - ta) / dt, mean_dist, mean_windowed, stages)
+            step_piece(x, u, ta, te, plant, stages, work)
             ta = te

@@ -17,7 +17,8 @@ name               size   what
 =================  =====  =====================================================================
 
 The inputs of a derivative function, ``INPUT_SIZE`` entries: ``U_TORQUE`` (4, the torques the
-actuators are commanded, N m) and ``U_DISTURBANCE`` (4, the disturbance torques, N m).
+motors are commanded, N m), ``U_DISTURBANCE`` (4, the disturbance torques, N m) and
+``U_DRY_FRICTION`` (4, the dry friction torques on the wheels, held over a step, N m).
 
 Plant row of one robot, ``PLANT_COLS`` float64 entries, the true plant as data (see
 :mod:`mecanum_gym.plant`):
@@ -59,7 +60,8 @@ STATE_SIZE = 19
 # Inputs of a derivative function.
 U_TORQUE = 0
 U_DISTURBANCE = 4
-INPUT_SIZE = 8
+U_DRY_FRICTION = 8
+INPUT_SIZE = 12
 
 # Plant row of one robot.
 P_DYNAMICS = 0

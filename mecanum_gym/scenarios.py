@@ -22,9 +22,17 @@ name               what it is
 ``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
 ``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
 ``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
+``randomized_s2r`` ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
+                   episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
+                   Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
+                   512-4096 counts per revolution.
+``paper_s2r``      ``paper`` with fixed mid-range effects, deterministic (for figures): delay and
+                   latency of one period (10 ms), lag 30 ms, Coulomb 1.5 N m, 2048 counts.
 =================  =================================================================================
 
-The four harder presets also draw the start in +-0.1 m and +-0.05 rad around the path, so that
+The delays of the two ``_s2r`` presets are whole numbers of the default 10 ms control period (and
+of 1, 2, 5 ms); another period that does not divide them is refused. The four harder presets also
+draw the start in +-0.1 m and +-0.05 rad around the path, so that
 each seed is another episode.
 
 The default torque limit, 30 N m a wheel, is what a 98 kg platform with four geared 400 W motors
@@ -322,6 +330,25 @@ PRESETS: dict[str, Scenario] = {
         description="square path with sharp corners, paper disturbance of amplitude 1-3 N m",
     ),
 }
+
+
+#: The real-robot effects of ``randomized_s2r``, drawn per episode (see the README's section on
+#: real-robot effects for where the ranges come from).
+S2R_ACTUATOR = Actuator(delay=(0.0, 0.02), time_constant=(0.01, 0.05), coulomb_friction=(0.0, 3.0))
+S2R_SENSORS = Sensors(latency=(0.0, 0.02), encoder_counts=(512.0, 4096.0))
+PRESETS["randomized_s2r"] = replace(
+    PRESETS["randomized"],
+    name="randomized_s2r",
+    actuator=S2R_ACTUATOR,
+    sensors=S2R_SENSORS,
+    description="randomized with actuator delay, lag, Coulomb friction, sensor latency and encoders",
+)
+PRESETS["paper_s2r"] = _paper(
+    name="paper_s2r",
+    actuator=Actuator(delay=0.01, time_constant=0.03, coulomb_friction=1.5),
+    sensors=Sensors(latency=0.01, encoder_counts=2048.0),
+    description="paper with 10 ms delay and latency, 30 ms lag, 1.5 N m Coulomb, 2048-count encoders",
+)
 
 
 def make_scenario(spec: Any = "paper", **overrides: Any) -> Scenario:

@@ -46,7 +46,7 @@ def assert_same(a: object, b: object) -> None:
         assert a == b
 
 
-@pytest.mark.parametrize("scenario", ["paper", "randomized"])
+@pytest.mark.parametrize("scenario", ["paper", "randomized", "randomized_s2r"])
 def test_gymnasium_and_sb3_checkers_pass_without_warnings(scenario: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -62,13 +62,13 @@ def test_make_by_module_prefixed_name() -> None:
     assert env.unwrapped.scenario.name == "paper"
 
 
-@pytest.mark.parametrize("scenario", ["paper", "randomized"])
+@pytest.mark.parametrize("scenario", ["paper", "randomized", "randomized_s2r"])
 def test_same_seed_same_rollout_bit_for_bit(scenario: str) -> None:
     first = rollout(MecanumTrackEnv(scenario, duration=0.5), seed=3)
     second = rollout(MecanumTrackEnv(scenario, duration=0.5), seed=3)
     assert_same(first, second)
     other = rollout(MecanumTrackEnv(scenario, duration=0.5), seed=4)
-    if scenario == "randomized":
+    if scenario != "paper":
         assert not np.array_equal(first[0][0], other[0][0])
 
 

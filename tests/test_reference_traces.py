@@ -20,7 +20,6 @@ import mecanum_gym
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
-from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
 
 TRACES = Path(__file__).parent / "data" / "reference_traces.npz"
@@ -44,7 +43,17 @@ VECTOR_SCENARIOS: dict[str, Any] = {
         ],
     },
 }
-CASES = [(name, seed) for name in sorted(PRESETS) for seed in SEEDS]
+#: The presets of the recordings (those added since have their own tests).
+RECORDED_PRESETS = (
+    "figure_eight",
+    "heavy_payload",
+    "high_friction",
+    "nominal",
+    "paper",
+    "randomized",
+    "square",
+)
+CASES = [(name, seed) for name in RECORDED_PRESETS for seed in SEEDS]
 
 
 def tracking_law(obs: NDArray[np.float32], k: int, torque_limit: float) -> NDArray[np.float64]:
@@ -127,7 +136,7 @@ def test_vector_env_reproduces_the_recorded_trace(recorded: dict) -> None:
 if __name__ == "__main__":
     traces = all_traces()
     np.savez_compressed(TRACES, **traces)
-    lengths = {name: len(traces[f"{name}/{SEEDS[0]}/time"]) for name in sorted(PRESETS)}
+    lengths = {name: len(traces[f"{name}/{SEEDS[0]}/time"]) for name in RECORDED_PRESETS}
     print(
         f"wrote {TRACES} ({TRACES.stat().st_size / 1e3:.0f} kB); records per trace: {lengths}",
         file=sys.stderr,

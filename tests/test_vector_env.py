@@ -24,7 +24,7 @@ def make_pair(n: int, **kwargs: object) -> tuple[gym.vector.VectorEnv, gym.vecto
     return native, sync
 
 
-@pytest.mark.parametrize("scenario", ["randomized", "paper"])
+@pytest.mark.parametrize("scenario", ["randomized", "paper", "randomized_s2r"])
 def test_native_matches_sync_through_terminations_and_autoresets(scenario: str) -> None:
     n = 5
     native, sync = make_pair(n, scenario=scenario, duration=0.4, error_bound=1.05)
