@@ -6,14 +6,23 @@
 - :func:`save_policy` / :func:`load_policy`: a model with its JSON description, loaded behind the
   scripted controllers' batched ``predict`` interface.
 - :class:`NativeVecEnv`: SB3's ``VecEnv`` over the native vector env.
-- :func:`residual_vec_env`: :class:`ResidualVecEnv`, the residual composition batched over it.
+- :func:`residual_vec_env`: :class:`ResidualVecEnv`, the residual composition batched over it;
+  :func:`make_training_envs`: the training envs of ``mecanum-train`` (either vec env).
 """
 
 from __future__ import annotations
 
 from agents.algorithms import ALGORITHMS, make_model, zero_last_layer
 from agents.native_vec_env import NativeVecEnv, make_native_vec_env
-from agents.policy import LearnedPolicy, PolicySpec, ResidualSpec, load_policy, make_env, save_policy
+from agents.policy import (
+    LearnedPolicy,
+    PolicySpec,
+    ResidualSpec,
+    load_policy,
+    make_env,
+    make_training_envs,
+    save_policy,
+)
 from agents.residual import DEFAULT_SCALE, ResidualWrapper, compose_action, extend_observation
 from agents.residual_vec import ResidualVecEnv, residual_vec_env
 
@@ -32,6 +41,7 @@ __all__ = [
     "make_env",
     "make_model",
     "make_native_vec_env",
+    "make_training_envs",
     "residual_vec_env",
     "save_policy",
     "zero_last_layer",

@@ -48,20 +48,18 @@ class EpisodeLoop:
         return self.steps / self._run(self.steps)
 
 
-class VectorLoop:
-    """``gym.make_vec(..., vectorization_mode=mode)`` stepped with pre-drawn random actions.
+class ActionLoop:
+    """A vector env (Gymnasium's or SB3's) stepped with pre-drawn random actions.
 
     The actions, one ``(num_envs, 4)`` array per step, are drawn before any timed repetition.
 
-    :param num_envs: the batch size.
-    :param mode: ``"vector_entry_point"`` (the native vector env) or ``"sync"``.
+    :param env: the env, already reset; it has ``num_envs`` and ``step(actions)``.
     :param seconds: the duration of one repetition, s.
     """
 
-    def __init__(self, num_envs: int, mode: str, seconds: float, seed: int = 0) -> None:
-        self.num_envs = num_envs
-        self.env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode)
-        self.env.reset(seed=seed)
+    def __init__(self, env: Any, seconds: float, seed: int = 0) -> None:
+        self.env = env
+        self.num_envs = env.num_envs
         self._rng = np.random.default_rng(seed)
         self._actions: list[np.ndarray] = []
         self.steps = calibrate(self._run, seconds)
@@ -79,6 +77,20 @@ class VectorLoop:
     def rate(self) -> float:
         """Env-steps per second of one repetition."""
         return self.steps * self.num_envs / self._run(self.steps)
+
+
+class VectorLoop(ActionLoop):
+    """``gym.make_vec(..., vectorization_mode=mode)`` as an :class:`ActionLoop`.
+
+    :param num_envs: the batch size.
+    :param mode: ``"vector_entry_point"`` (the native vector env) or ``"sync"``.
+    :param seconds: the duration of one repetition, s.
+    """
+
+    def __init__(self, num_envs: int, mode: str, seconds: float, seed: int = 0) -> None:
+        env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode)
+        env.reset(seed=seed)
+        super().__init__(env, seconds, seed)
 
 
 def single_env_rates(env_id: str, repeats: int, seconds: float) -> list[float]:

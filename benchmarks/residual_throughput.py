@@ -20,54 +20,23 @@ import contextlib
 import io
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 import train.train as training
 from agents.algorithms import algorithm_class
 from agents.native_vec_env import make_native_vec_env
 from agents.policy import make_training_envs
-from benchmarks.timing import ROOT, Report, Sample, calibrate, interleaved
+from benchmarks.env_throughput import ActionLoop
+from benchmarks.timing import ROOT, Report, Sample, interleaved
 from train.train import TrainConfig, load_config
 
 CONFIGS = ROOT / "train" / "configs"
-
-
-class RolloutLoop:
-    """A training vec env stepped with pre-drawn random residuals.
-
-    :param make: builds the vec env.
-    :param seconds: the duration of one repetition, s.
-    """
-
-    def __init__(self, make: Callable[[], Any], seconds: float, seed: int = 0) -> None:
-        self.venv = make()
-        self.venv.reset()
-        self._rng = np.random.default_rng(seed)
-        self._actions: list[np.ndarray] = []
-        self.steps = calibrate(self._run, seconds)
-        self._run(self.steps)  # draws the rest of the actions
-
-    def _run(self, steps: int) -> float:
-        while len(self._actions) < steps:
-            self._actions.append(
-                self._rng.uniform(-1.0, 1.0, size=(self.venv.num_envs, 4)).astype(np.float32)
-            )
-        venv, actions = self.venv, self._actions
-        start = time.perf_counter()
-        for k in range(steps):
-            venv.step(actions[k])
-        return time.perf_counter() - start
-
-    def rate(self) -> float:
-        """Env-steps per second of one repetition."""
-        return self.steps * self.venv.num_envs / self._run(self.steps)
 
 
 def residual_rollout(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
@@ -84,10 +53,14 @@ def residual_rollout(report: Report, num_envs: int, repeats: int, seconds: float
             num_envs, seed=0, physical_info=False, **config.env
         ),
     }
-    loops = [RolloutLoop(make, seconds) for make in makers.values()]
+    loops = []
+    for make in makers.values():
+        venv = make()
+        venv.reset()
+        loops.append(ActionLoop(venv, seconds))
     samples = interleaved([loop.rate for loop in loops], repeats)
     for loop in loops:
-        loop.venv.close()
+        loop.env.close()
     for label, sample in zip(makers, samples, strict=True):
         report.line(f"{label}, {num_envs} envs", sample.format(" env-steps/s"))
     native, dummy, bare = samples
@@ -215,27 +188,21 @@ def residual_ppo_and_sac(
     ppo = {"n_envs": num_envs, "timesteps": ppo_timesteps}
     if quick:
         ppo["hyperparameters"] = {"n_steps": 32}
-    today = "today: shipped config (DummyVecEnv, 4 envs)"
-    residual_training(
-        report,
-        "residual_ppo",
-        {
-            native: ppo,
-            dummy: {**ppo, "vec_env": "dummy"},
-            today: {"vec_env": "dummy", "timesteps": shipped_timesteps},
-        },
-        [(native, today), (native, dummy)],
-        target=("residual PPO end to end >= 3x today's path", 3.0),
-    )
     sac = {"n_envs": num_envs, "timesteps": sac_timesteps, "hyperparameters": {"gradient_steps": num_envs}}
-    shipped = "shipped config (DummyVecEnv, 1 env)"
-    residual_training(
-        report,
-        "residual_sac",
-        {
-            native: sac,
-            dummy: {**sac, "vec_env": "dummy"},
-            shipped: {"vec_env": "dummy", "timesteps": sac_timesteps},
-        },
-        [(native, shipped), (native, dummy)],
-    )
+    # Per config: the changes of both paths, the run as shipped (on DummyVecEnv, as before the
+    # native path existed) and the target.
+    plans = {
+        "residual_ppo": (
+            ppo,
+            ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": shipped_timesteps}),
+            ("residual PPO end to end >= 3x today's path", 3.0),
+        ),
+        "residual_sac": (sac, ("shipped config (DummyVecEnv, 1 env)", {"timesteps": sac_timesteps}), None),
+    }
+    for name, (changes, (shipped, as_shipped), target) in plans.items():
+        runs = {
+            native: changes,
+            dummy: {**changes, "vec_env": "dummy"},
+            shipped: {**as_shipped, "vec_env": "dummy"},
+        }
+        residual_training(report, name, runs, [(native, shipped), (native, dummy)], target)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -67,3 +68,56 @@ def assert_infos_equal(ours: list[dict[str, Any]], theirs: list[dict[str, Any]],
         for key, value in ref.items():
             assert type(mine[key]) is type(value), f"{what} env {i} {key}: {type(mine[key])} != {type(value)}"
             assert_bitwise_equal(mine[key], value, f"{what} env {i} {key}")
+
+
+#: Ways of ending episodes, for comparing vector envs: the env's arguments, and the ends a run
+#: must go through. In the first, some robots end while the others go on.
+EPISODE_END_CASES: dict[str, tuple[dict[str, Any], set[str]]] = {
+    "random_starts_and_plants": (
+        {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3},
+        {"terminated", "truncated"},
+    ),
+    "early_truncation": ({"scenario": "paper", "duration": 0.2}, {"truncated"}),
+    "termination_every_step": ({"scenario": "paper", "error_bound": 0.05}, {"terminated"}),
+}
+
+
+def step_side_by_side(
+    ours: Any, theirs: Any, steps: int, rng: np.random.Generator, bound: float
+) -> Counter[str]:
+    """Step two SB3 VecEnvs with the same uniform random actions in ``[-bound, bound]``; check
+    that every output is the same, bit for bit.
+
+    :return: how many steps ended ``terminated`` and ``truncated``, and were ``saturated``.
+    """
+    counts: Counter[str] = Counter()
+    for t in range(steps):
+        actions = rng.uniform(-bound, bound, size=(ours.num_envs, 4)).astype(np.float32)
+        obs, rewards, dones, infos = ours.step(actions)
+        ref_obs, ref_rewards, ref_dones, ref_infos = theirs.step(actions)
+        assert_bitwise_equal(obs, ref_obs, f"step {t} observations")
+        assert_bitwise_equal(rewards, ref_rewards, f"step {t} rewards")
+        assert_bitwise_equal(dones, ref_dones, f"step {t} dones")
+        assert_infos_equal(infos, ref_infos, f"step {t} infos")
+        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"step {t} reset infos")
+        for info, done in zip(infos, dones, strict=True):
+            counts["saturated"] += info.get("saturated", False)
+            if done:
+                counts["truncated" if info["TimeLimit.truncated"] else "terminated"] += 1
+    return counts
+
+
+def compare_vec_envs(ours: Any, theirs: Any, bound: float, steps: int = 45, seed: int = 11) -> Counter[str]:
+    """:func:`step_side_by_side` after a seeded reset, then after an unseeded one (which continues
+    each env's generator); the resets are compared too.
+    """
+    rng = np.random.default_rng(seed)
+    counts: Counter[str] = Counter()
+    for reset_seed in (seed, None):
+        if reset_seed is not None:
+            expected_seeds = [seed + i for i in range(ours.num_envs)]
+            assert ours.seed(reset_seed) == theirs.seed(reset_seed) == expected_seeds
+        assert_bitwise_equal(ours.reset(), theirs.reset(), f"reset with seed {reset_seed}")
+        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"reset infos with seed {reset_seed}")
+        counts += step_side_by_side(ours, theirs, steps, rng, bound)
+    return counts

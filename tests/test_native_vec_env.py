@@ -8,7 +8,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from conftest import assert_bitwise_equal, assert_infos_equal
+from conftest import (
+    EPISODE_END_CASES,
+    assert_bitwise_equal,
+    assert_infos_equal,
+    compare_vec_envs,
+    step_side_by_side,
+)
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
@@ -17,59 +23,19 @@ from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 
 NUM_ENVS = 5
 
-# Each case ends episodes in its own way; ``expect`` names the ends the run must go through.
-CASES = {
-    "random_starts_and_plants": (
-        {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3},
-        {"terminated", "truncated"},
-    ),
-    "early_truncation": ({"scenario": "paper", "duration": 0.2}, {"truncated"}),
-    "termination_every_step": ({"scenario": "paper", "error_bound": 0.05}, {"terminated"}),
-}
-
 
 def dummy_vec_env(num_envs: int, **kwargs: Any) -> DummyVecEnv:
     return DummyVecEnv([lambda: gym.make(mecanum_gym.ENV_ID, **kwargs)] * num_envs)
 
 
-def run_side_by_side(
-    ours: NativeVecEnv, theirs: DummyVecEnv, steps: int, rng: np.random.Generator
-) -> dict[str, int]:
-    """Step both with the same random actions; check every output; count the episode ends."""
-    ends = {"terminated": 0, "truncated": 0}
-    for t in range(steps):
-        actions = rng.uniform(-1.2, 1.2, size=(NUM_ENVS, 4)).astype(np.float32)
-        obs, rewards, dones, infos = ours.step(actions)
-        ref_obs, ref_rewards, ref_dones, ref_infos = theirs.step(actions)
-        assert_bitwise_equal(obs, ref_obs, f"step {t} observations")
-        assert_bitwise_equal(rewards, ref_rewards, f"step {t} rewards")
-        assert_bitwise_equal(dones, ref_dones, f"step {t} dones")
-        assert_infos_equal(infos, ref_infos, f"step {t} infos")
-        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"step {t} reset infos")
-        for info, done in zip(infos, dones, strict=True):
-            if done:
-                ends["truncated" if info["TimeLimit.truncated"] else "terminated"] += 1
-    return ends
-
-
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", sorted(EPISODE_END_CASES))
 def test_matches_dummy_vec_env_through_episode_ends(case: str) -> None:
-    kwargs, expect = CASES[case]
+    kwargs, expect = EPISODE_END_CASES[case]
     ours, theirs = make_native_vec_env(NUM_ENVS, **kwargs), dummy_vec_env(NUM_ENVS, **kwargs)
     assert ours.observation_space == theirs.observation_space
     assert ours.action_space == theirs.action_space
-    rng = np.random.default_rng(7)
-    ends = {"terminated": 0, "truncated": 0}
-    # A seeded reset, a run through episode ends, an unseeded reset that continues each robot's
-    # generator, and a second run.
-    for seed in (11, None):
-        if seed is not None:
-            assert ours.seed(seed) == theirs.seed(seed) == [seed + i for i in range(NUM_ENVS)]
-        assert_bitwise_equal(ours.reset(), theirs.reset(), f"reset with seed {seed}")
-        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"reset infos with seed {seed}")
-        for kind, count in run_side_by_side(ours, theirs, 45, rng).items():
-            ends[kind] += count
-    assert {kind for kind, count in ends.items() if count} == expect, ends
+    counts = compare_vec_envs(ours, theirs, bound=1.2)
+    assert {kind for kind in ("terminated", "truncated") if counts[kind]} == expect, counts
 
 
 def test_seed_applies_to_the_next_reset_only() -> None:
@@ -92,7 +58,7 @@ def test_options_match_dummy_vec_env() -> None:
         theirs.set_options(options)
         assert_bitwise_equal(ours.reset(), theirs.reset(), f"reset with options {options}")
         assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"reset infos with options {options}")
-        run_side_by_side(ours, theirs, 3, np.random.default_rng(0))
+        step_side_by_side(ours, theirs, 3, np.random.default_rng(0), bound=1.2)
     np.testing.assert_array_equal(ours.reset_infos[1]["pose"], [0.1, 1.0, 0.0])
 
 

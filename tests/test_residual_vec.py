@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from conftest import assert_bitwise_equal, assert_infos_equal
+from conftest import EPISODE_END_CASES, assert_bitwise_equal, compare_vec_envs
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize, unwrap_vec_wrapper
 
@@ -20,17 +20,6 @@ from agents.residual_vec import ResidualVecEnv, residual_vec_env
 
 NUM_ENVS = 5
 
-# Each case ends episodes in its own way; ``expect`` names the ends the run must go through. In
-# the first, some robots end while the others go on.
-CASES = {
-    "random_starts_and_plants": (
-        {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3},
-        {"terminated", "truncated"},
-    ),
-    "early_truncation": ({"scenario": "paper", "duration": 0.2}, {"truncated"}),
-    "termination_every_step": ({"scenario": "paper", "error_bound": 0.05}, {"terminated"}),
-}
-
 
 def dummy_residual_env(num_envs: int, env_kwargs: dict[str, Any], **residual: Any) -> DummyVecEnv:
     return DummyVecEnv(
@@ -38,48 +27,18 @@ def dummy_residual_env(num_envs: int, env_kwargs: dict[str, Any], **residual: An
     )
 
 
-def run_side_by_side(
-    ours: ResidualVecEnv, theirs: DummyVecEnv, steps: int, rng: np.random.Generator
-) -> dict[str, int]:
-    """Step both with the same random residuals; check every output; count ends and clipped steps."""
-    counts = {"terminated": 0, "truncated": 0, "saturated": 0}
-    for t in range(steps):
-        residuals = rng.uniform(-1.0, 1.0, size=(NUM_ENVS, 4)).astype(np.float32)
-        obs, rewards, dones, infos = ours.step(residuals)
-        ref_obs, ref_rewards, ref_dones, ref_infos = theirs.step(residuals)
-        assert_bitwise_equal(obs, ref_obs, f"step {t} observations")
-        assert_bitwise_equal(rewards, ref_rewards, f"step {t} rewards")
-        assert_bitwise_equal(dones, ref_dones, f"step {t} dones")
-        assert_infos_equal(infos, ref_infos, f"step {t} infos")
-        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"step {t} reset infos")
-        for info, done in zip(infos, dones, strict=True):
-            counts["saturated"] += info["saturated"]
-            if done:
-                counts["truncated" if info["TimeLimit.truncated"] else "terminated"] += 1
-    return counts
-
-
 @pytest.mark.parametrize("observe_base", [False, True])
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", sorted(EPISODE_END_CASES))
 def test_matches_dummy_vec_env_of_residual_wrappers(case: str, observe_base: bool) -> None:
-    kwargs, expect = CASES[case]
+    kwargs, expect = EPISODE_END_CASES[case]
     residual = {"base": "nnasmc", "scale": 0.5, "observe_base": observe_base}
     ours = residual_vec_env(NUM_ENVS, kwargs, **residual)
     theirs = dummy_residual_env(NUM_ENVS, kwargs, **residual)
     assert ours.observation_space == theirs.observation_space
     assert ours.observation_space.shape == ((19,) if observe_base else (15,))
     assert ours.action_space == theirs.action_space
-    rng = np.random.default_rng(3)
-    counts = {"terminated": 0, "truncated": 0, "saturated": 0}
-    # A seeded reset, a run through episode ends, an unseeded reset that continues each robot's
-    # generator (and clears the base controller), and a second run.
-    for seed in (11, None):
-        if seed is not None:
-            assert ours.seed(seed) == theirs.seed(seed)
-        assert_bitwise_equal(ours.reset(), theirs.reset(), f"reset with seed {seed}")
-        assert_infos_equal(ours.reset_infos, theirs.reset_infos, f"reset infos with seed {seed}")
-        for kind, count in run_side_by_side(ours, theirs, 45, rng).items():
-            counts[kind] += count
+    # The unseeded reset in the middle also clears every robot's base controller.
+    counts = compare_vec_envs(ours, theirs, bound=1.0)
     assert {kind for kind in ("terminated", "truncated") if counts[kind]} == expect, counts
     assert counts["saturated"] > 0, "the composition must have been clipped at some steps"
 
