@@ -46,7 +46,7 @@ from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
 from train.ray_cluster import check_address, start_ray
-from train.tuned import TUNED_DIR, TuningRecord, write_tuned
+from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
 __all__ = [
     "DEFAULT_TRIALS",
@@ -310,11 +310,14 @@ def run_study(
     from ray import tune
 
     check_study(controller, scenario, trials, study_dir, resume)
+    name = f"{controller}_{scenario}"
+    path = Path(study_dir).resolve() / name
+    record_path = tuned_paths(controller, scenario, out)[1]
+    if resume and (path / "trials.csv").is_file() and record_path.is_file():
+        return read_record(record_path)  # the study had finished: its table is written last
     env_kwargs = dict(env_kwargs or {})
     default = default_point(controller)
     reference = validation_metrics(controller, {}, scenario, seeds, env_kwargs)
-    name = f"{controller}_{scenario}"
-    path = Path(study_dir).resolve() / name
     trainable = tune.with_parameters(
         _trial,
         controller=controller,
