@@ -247,7 +247,7 @@ def test_effects_are_drawn_from_np_random_alike_in_the_single_and_the_vector_env
         ({"actuator": {"delay": 0.015}}, r"actuator.delay must be a whole number of control periods"),
         ({"actuator": {"delay": [0.0, 0.025]}}, r"actuator.delay must be a whole number"),
         ({"actuator": {"time_constant": -0.02}}, "actuator.time_constant must be >= 0"),
-        ({"actuator": {"time_constant": "fast"}}, "actuator.time_constant must be a number"),
+        ({"actuator": {"time_constant": "fast"}}, "actuator.time_constant must be a real number"),
         ({"actuator": {"coulomb_friction": -1.0}}, "actuator.coulomb_friction must be >= 0"),
         ({"actuator": {"no_load_speed": 0.0}}, "actuator.no_load_speed must be > 0"),
         (
@@ -260,7 +260,7 @@ def test_effects_are_drawn_from_np_random_alike_in_the_single_and_the_vector_env
         ({"sensors": {"latency": 0.005}}, "sensors.latency must be a whole number of control periods"),
         ({"sensors": {"encoder_counts": -512}}, "sensors.encoder_counts must be >= 0"),
         ({"sensors": {"encoder_counts": 0}}, "sensors.encoder_counts must be > 0"),
-        ({"sensors": {"encoder_counts": "many"}}, "sensors.encoder_counts must be a number"),
+        ({"sensors": {"encoder_counts": "many"}}, "sensors.encoder_counts must be a real number"),
         ({"sensors": "noisy"}, "sensors must be a mapping"),
     ],
 )
