@@ -511,7 +511,7 @@ def main(argv: list[str] | None = None) -> int:
         model = prepare_run(config, out, args.resume)
     except (FileNotFoundError, ValueError) as error:
         return fail(parser.prog, error)
-    _learn(config, out, model, args.resume, not args.no_progress_bar)
+    _learn(config, out, model, args.resume, not args.no_progress_bar, ())
     print(f"saved {out / 'final_model.zip'} and {out / 'best_model.zip'}")
     return 0
 
