@@ -1,5 +1,6 @@
 """Env steps per second: the single env against CartPole, the native vector env against
-``SyncVectorEnv``, and both with numba's JIT turned off.
+``SyncVectorEnv``, both with numba's JIT turned off, and the vector env with the real-robot effects
+of ``randomized_s2r`` against the rigid ``randomized``.
 
 Every loop is warmed up first (the first call compiles the kernel) and calibrated so that one
 repetition runs about ``seconds``; its rate is steps over wall time. Resets on episode ends are
@@ -56,11 +57,16 @@ class VectorLoop:
     :param num_envs: the batch size.
     :param mode: ``"vector_entry_point"`` (the native vector env) or ``"sync"``.
     :param seconds: the duration of one repetition, s.
+    :param scenario: the scenario preset.
     """
 
-    def __init__(self, num_envs: int, mode: str, seconds: float, seed: int = 0) -> None:
+    def __init__(
+        self, num_envs: int, mode: str, seconds: float, seed: int = 0, scenario: str = "paper"
+    ) -> None:
         self.num_envs = num_envs
-        self.env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode)
+        self.env = gym.make_vec(
+            mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode, scenario=scenario
+        )
         self.env.reset(seed=seed)
         self._rng = np.random.default_rng(seed)
         self._actions: list[np.ndarray] = []
@@ -136,6 +142,28 @@ def vector_env(
             report.check(
                 "native vector env at N = 16384 >= 2M env-steps/s", f"{rate / 1e6:.2f}M/s", rate >= 2e6
             )
+
+
+def effects_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
+    """The native vector env on ``randomized_s2r`` (every real-robot effect on) against ``randomized``."""
+    rigid, effects = interleaved(
+        [
+            VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name).rate
+            for name in ("randomized", "randomized_s2r")
+        ],
+        repeats,
+    )
+    ratios = Sample(tuple(e / r for e, r in zip(effects.values, rigid.values, strict=True)))
+    report.line(f"native vector env, N = {num_envs}, randomized (rigid)", rigid.format(" env-steps/s"))
+    report.line(
+        f"native vector env, N = {num_envs}, randomized_s2r (effects)", effects.format(" env-steps/s")
+    )
+    report.line("ratio effects / rigid (per rep pair)", ratios.format("x", prefixes=False))
+    report.check(
+        f"randomized_s2r vs randomized at N = {num_envs} >= 0.6x",
+        f"{ratios.median:.2f}x",
+        ratios.median >= 0.6,
+    )
 
 
 def without_jit(report: Report, repeats: int, seconds: float) -> None:

@@ -97,6 +97,7 @@ TARGETS = (
     "single env >= 0.4x CartPole-v1",
     "native vector env at N = 16384 >= 2M env-steps/s",
     "native vs sync at N = 16384 >= 20x",
+    "randomized_s2r vs randomized at N = 16384 >= 0.6x",
     "evaluation of 3 controllers x 100 seeds <= 10 s end to end",
 )
 
@@ -123,6 +124,7 @@ def main(argv: list[str] | None = None) -> None:
         "vector": lambda r, s: env_throughput.vector_env(
             r, s.native_sizes, s.sync_sizes, s.repeats, s.seconds
         ),
+        "effects": lambda r, s: env_throughput.effects_vs_rigid(r, 16384, s.repeats, s.seconds),
         "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
         "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
@@ -132,6 +134,7 @@ def main(argv: list[str] | None = None) -> None:
     titles = {
         "single": "Single env (gym.make), fixed action, reset on done",
         "vector": "Vector envs, pre-drawn random actions",
+        "effects": "Real-robot effects (randomized_s2r) against the rigid plant (randomized)",
         "numba": "Numba's part: the same loops without the JIT",
         "startup": "Start-up",
         "memory": "Memory (peak RSS, one process per N)",

@@ -36,6 +36,15 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
 @_jit
+def _net_torque(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray, j: int) -> float:
+    """Wheel ``j``'s motor torque (``out[S_IMPULSE:]``) minus disturbance, with dry and viscous friction."""
+    net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
+    if u[U_DRY_FRICTION + j] != 0.0:
+        net += u[U_DRY_FRICTION + j]
+    return net - plant[P_FRICTION] * x[S_WHEEL_SPEED + j]
+
+
+@_jit
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
@@ -45,15 +54,13 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
     (the model is time-invariant).
     """
     w = S_WHEEL_SPEED
-    friction = plant[P_FRICTION]
+    f0 = _net_torque(x, u, plant, out, 0)
+    f1 = _net_torque(x, u, plant, out, 1)
+    f2 = _net_torque(x, u, plant, out, 2)
+    f3 = _net_torque(x, u, plant, out, 3)
     for i in range(4):
-        acc = 0.0
-        for j in range(4):
-            net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
-            if u[U_DRY_FRICTION + j] != 0.0:
-                net += u[U_DRY_FRICTION + j]
-            acc += plant[P_MINV + 4 * i + j] * (net - friction * x[w + j])
-        out[w + i] = acc
+        m = P_MINV + 4 * i
+        out[w + i] = plant[m] * f0 + plant[m + 1] * f1 + plant[m + 2] * f2 + plant[m + 3] * f3
     f = P_FKIN
     vx = plant[f] * x[w] + plant[f + 1] * x[w + 1] + plant[f + 2] * x[w + 2] + plant[f + 3] * x[w + 3]
     vy = plant[f + 4] * x[w] + plant[f + 5] * x[w + 1] + plant[f + 6] * x[w + 2] + plant[f + 7] * x[w + 3]

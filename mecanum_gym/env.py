@@ -66,6 +66,26 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     the pose follows ``pdot = Rot(phi) F qdot``. It is integrated with RK4 under a zero-order hold
     on the torque (``physics_substeps`` steps per control period).
 
+    Real-robot effects are scenario data too (``actuator`` and ``sensors``; all off by default,
+    the rigid plant above bit for bit; each number fixed or ``[low, high]`` drawn at each reset):
+
+    - ``actuator.delay`` (s, whole control periods): the command reaches the motor this much
+      later; before the first one arrives the motor gets zero torque.
+    - ``actuator.time_constant`` (s): the motor torque lags the command, ``tau du/dt = u_c - u``,
+      integrated with the plant by the same RK4 steps.
+    - ``actuator.no_load_speed`` (rad/s): the torque in the direction of rotation is at most
+      ``torque_limit * (1 - |qdot| / no_load_speed)`` (none beyond it); braking torque stays.
+    - ``actuator.coulomb_friction`` (N m): ``-F_c sign(qdot)`` on each turning wheel; a wheel at
+      rest stays at rest while the torques on it stay below ``F_c`` (an implicit stick-slip step:
+      no creep, no chatter, no reversal).
+    - ``sensors.latency`` (s, whole control periods): the measured pose and wheel speeds are this
+      old; the reference entries are current.
+    - ``sensors.encoder_counts`` (per revolution): the measured wheel speed is the counted angle
+      change over the control period divided by the period, a multiple of
+      ``2 pi / (counts * control_period)``.
+
+    The presets ``randomized_s2r`` and ``paper_s2r`` have them on (see ``mecanum_gym.scenarios``).
+
     ## Action Space
 
     ``Box(-1, 1, (4,), float32)``: the torque on wheels 1 to 4 divided by the scenario's
@@ -122,10 +142,13 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
 
     ## Info
 
-    At reset and every step, physical units, float64: ``time`` (s), ``pose`` (x, y, phi),
-    ``reference`` (x_d, y_d, phi_d), ``wheel_speeds`` (rad/s), ``torque`` (applied over the last
-    step, after saturation, N m), ``disturbance`` (its mean over the last step, N m), ``saturated``
-    (some wheel's torque was at the limit, ``|a| >= 1``).
+    At reset and every step, physical units, float64 (the table ``mecanum_gym.info.INFO_FIELDS``):
+    ``time`` (s), ``pose`` (x, y, phi), ``reference`` (x_d, y_d, phi_d), ``wheel_speeds``
+    (rad/s), ``torque_command`` (commanded at the last step, after saturation, N m), ``torque``
+    (the motor torque at the wheels, after delay, lag and torque-speed line, its mean over the last
+    step, N m; the command itself without those effects), ``disturbance`` (its mean over the last
+    step, N m), ``windowed_disturbance`` (the same of the deterministic terms, white noise left
+    out), ``saturated`` (some wheel's command was at the limit, ``|a| >= 1``).
 
     ## Arguments
 
@@ -142,14 +165,16 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | render_mode            | None       | ``"rgb_array"`` or ``"human"``                       |
 
     Any field of ``mecanum_gym.Scenario`` (``trajectory``, ``disturbances``, ``uncertainty``,
-    ``sensor_noise``, ``robot``, ``torque_limit``, ``duration``, ``initial_offset``,
-    ``initial_offset_range``) may be given too and replaces the preset's:
+    ``sensor_noise``, ``actuator``, ``sensors``, ``robot``, ``torque_limit``, ``duration``,
+    ``initial_offset``, ``initial_offset_range``) may be given too and replaces the preset's:
 
     ```python
     import gymnasium as gym
     import mecanum_gym
     env = gym.make("MecanumTrack-v0", scenario="paper", trajectory="figure_eight",
                    uncertainty={"mass": 1.5}, control_period=0.001)
+    env = gym.make("MecanumTrack-v0", actuator={"delay": 0.02, "time_constant": [0.01, 0.05]},
+                   sensors={"encoder_counts": 1024})
     ```
 
     ## Version History

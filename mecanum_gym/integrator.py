@@ -18,6 +18,10 @@ from mecanum_gym.dynamics import derivative
 from mecanum_gym.layout import (
     INPUT_SIZE,
     P_COULOMB,
+    P_ENCODER_COUNTS,
+    P_NO_LOAD_SPEED,
+    P_TIME_CONSTANT,
+    S_EFFECTS,
     S_IMPULSE,
     S_WHEEL_SPEED,
     STATE_SIZE,
@@ -32,6 +36,18 @@ WORK_ROWS = 11
 WORK_COLS = max(STATE_SIZE, INPUT_SIZE)
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+
+@_jit
+def integrated_size(plant: np.ndarray) -> int:
+    """How much of the state the integrator advances for this plant row.
+
+    The entries from ``S_EFFECTS`` on (motor torques, wheel angles, torque impulse) only for a row
+    with a lag, a torque-speed line or encoders; the rigid robot's ``S_EFFECTS`` entries otherwise.
+    """
+    if plant[P_TIME_CONSTANT] > 0.0 or plant[P_NO_LOAD_SPEED] > 0.0 or plant[P_ENCODER_COUNTS] > 0.0:
+        return STATE_SIZE
+    return S_EFFECTS
 
 
 @_jit
@@ -72,8 +88,8 @@ def disturbance_stages(
         mean_dist[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
 
 
-@_jit
-def rk4_piece(
+@numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _rk4(
     x: np.ndarray,
     u: np.ndarray,
     ta: float,
@@ -82,15 +98,11 @@ def rk4_piece(
     stages: np.ndarray,
     dry: np.ndarray,
     work: np.ndarray,
+    n: int,
 ) -> None:
-    """One classical RK4 step of ``x`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
-
-    ``stages`` holds the disturbance at ``ta``, the midpoint and ``tb``; ``dry`` the dry friction
-    torques, held over the piece.
-    """
-    n = STATE_SIZE
+    """:func:`rk4_piece` on the first ``n`` entries of the state (inlined, so ``n`` is a constant)."""
     h = tb - ta
-    k1, k2, k3, k4, tmp = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n]
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     inputs = work[5, :INPUT_SIZE]
     mid = ta + 0.5 * h
     _set_inputs(u, stages[0], dry, inputs)
@@ -108,6 +120,28 @@ def rk4_piece(
     derivative(tb, tmp, inputs, plant, k4)
     for i in range(n):
         x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@_jit
+def rk4_piece(
+    x: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    plant: np.ndarray,
+    stages: np.ndarray,
+    dry: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One classical RK4 step of ``x`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
+
+    ``stages`` holds the disturbance at ``ta``, the midpoint and ``tb``; ``dry`` the dry friction
+    torques, held over the piece. Advances :func:`integrated_size` entries of the state.
+    """
+    if integrated_size(plant) == S_EFFECTS:
+        _rk4(x, u, ta, tb, plant, stages, dry, work, S_EFFECTS)
+    else:
+        _rk4(x, u, ta, tb, plant, stages, dry, work, STATE_SIZE)
 
 
 @_jit

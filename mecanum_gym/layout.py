@@ -16,6 +16,9 @@ name               size   what
 ``S_IMPULSE``      4      ``integral u_wheel dt`` since the start of the control period (N m s)
 =================  =====  =====================================================================
 
+The entries from ``S_EFFECTS`` on belong to the real-robot effects; the integrator advances them
+only for a robot that has an effect with state (:func:`mecanum_gym.integrator.integrated_size`).
+
 The inputs of a derivative function, ``INPUT_SIZE`` entries: ``U_TORQUE`` (4, the torques the
 motors are commanded, N m), ``U_DISTURBANCE`` (4, the disturbance torques, N m) and
 ``U_DRY_FRICTION`` (4, the dry friction torques on the wheels, held over a step, N m).
@@ -52,6 +55,7 @@ S_POSE = 4
 S_X = 4
 S_Y = 5
 S_PHI = 6
+S_EFFECTS = 7
 S_MOTOR_TORQUE = 7
 S_WHEEL_ANGLE = 11
 S_IMPULSE = 15

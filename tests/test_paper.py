@@ -112,7 +112,9 @@ def test_mecanum_paper_robustness_end_to_end(tmp_path: Path, capsys: pytest.Capt
     assert lines[0].startswith("| policy | scenario | episodes | failures |")
     with (tmp_path / "robustness_episodes.csv").open() as file:
         rows = list(csv.DictReader(file))
-    assert len(rows) == 3 * 3 * len(ROBUSTNESS_SEEDS)
+    seeds = {name: 1 if count == 1 else 3 for name, count in ROBUSTNESS_SEEDS.items()}
+    assert len(rows) == 3 * sum(seeds.values())
+    assert (tmp_path / "robustness.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "robustness.json").read_text())
     assert summary["settings"]["seeds"]["randomized"] == 3
     assert summary["results"]["nnasmc"]["randomized"]["position_rmse"]["n"] == 3

@@ -19,9 +19,11 @@ and ``metrics.json`` (``{controller: {metric: value}}``, the metrics of :mod:`me
 and prints the table of :func:`paper_table`, with each controller's rank on each metric.
 
 ``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, 100
-seeds each by default (every seed draws another plant, start or disturbance), and writes
-``robustness.md`` (the table it prints: means and 95 % confidence intervals, failures = early
-terminations), ``robustness.json`` and ``robustness_episodes.csv``.
+seeds each by default (every seed draws another plant, start or disturbance; the deterministic
+``paper_s2r`` runs once), and writes ``robustness.md`` (the table it prints: means and 95 %
+confidence intervals, failures = early terminations), ``robustness.json``,
+``robustness_episodes.csv`` and ``robustness.png`` (:func:`plot_robustness`: the settled RMSE per
+controller and scenario with its confidence interval, log scale).
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ __all__ = [
     "paper_metrics",
     "paper_table",
     "plot_paper_figures",
+    "plot_robustness",
     "rank_controllers",
     "run_paper",
     "run_robustness",
@@ -89,6 +92,8 @@ ROBUSTNESS_SEEDS: dict[str, int] = {
     "high_friction": 100,
     "figure_eight": 100,
     "square": 100,
+    "randomized_s2r": 100,
+    "paper_s2r": 1,
 }
 
 _LABELS = {"pid": "PID", "smc": "SMC", "nnasmc": "NNASMC"}
@@ -276,6 +281,46 @@ def plot_paper_figures(
     return paths
 
 
+def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") -> Path:
+    """Bars of ``metric`` (mean and 95 % confidence interval) per scenario and controller; its path.
+
+    :param results: :func:`run_robustness`'s results.
+    :param path: the PNG file to write.
+    :param metric: a metric of :data:`mecanum_gym.metrics.METRICS`.
+    """
+    controllers = list(dict.fromkeys(policy for policy, _ in results))
+    scenarios = list(dict.fromkeys(scenario for _, scenario in results))
+    width = 0.8 / len(controllers)
+    fig = Figure(figsize=(max(6.0, 1.3 * len(scenarios)), 4.0))
+    ax = fig.subplots()
+    shown: list[float] = []
+    for k, controller in enumerate(controllers):
+        stats = [results[controller, scenario].summary[metric] for scenario in scenarios]
+        mean = np.array([s["mean"] for s in stats])
+        ci = np.nan_to_num(np.array([s["ci95"] for s in stats]))
+        shown += [value for value in mean if value > 0.0]
+        x = np.arange(len(scenarios)) + (k - (len(controllers) - 1) / 2) * width
+        ax.bar(
+            x,
+            mean,
+            width,
+            yerr=ci,
+            capsize=3,
+            color=_COLORS.get(controller),
+            label=_LABELS.get(controller, controller),
+        )
+    ax.set_xticks(np.arange(len(scenarios)), scenarios, rotation=20, ha="right")
+    if shown:  # a metric undefined everywhere (a run shorter than the settle time) stays linear
+        ax.set_yscale("log")
+    ax.set_ylabel(f"{metric} [{METRICS[metric].unit}]")
+    ax.set_title(f"{metric}: mean and 95 % confidence interval")
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return path
+
+
 def run_robustness(
     seeds: Mapping[str, int] = ROBUSTNESS_SEEDS,
     env_kwargs: Mapping[str, Any] | None = None,
@@ -322,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         if args.robustness:
-            seeds = dict.fromkeys(ROBUSTNESS_SEEDS, args.seeds)
+            seeds = {name: 1 if count == 1 else args.seeds for name, count in ROBUSTNESS_SEEDS.items()}
             robustness = run_robustness(seeds, env_kwargs, settle_time=args.settle_time)
         else:
             results = run_paper(env_kwargs, settle_time=args.settle_time)
@@ -335,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
         (args.out / "robustness.md").write_text(table + "\n")
         write_summary_json(args.out / "robustness.json", robustness, {**settings, "seeds": seeds})
         write_episodes_csv(args.out / "robustness_episodes.csv", robustness)
+        print(f"wrote {plot_robustness(robustness, args.out / 'robustness.png')}", file=sys.stderr)
         print(table)
         return 0
     metrics = paper_metrics(results)
