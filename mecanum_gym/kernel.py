@@ -4,14 +4,17 @@ Each function works on arrays whose leading axis is the batch (one row per robot
 a batch of one and the vector env a batch of N; both call the functions here, nothing else
 integrates the robot.
 
-State of one row: ``(w1, w2, w3, w4, x, y, phi)``. The true plant is
+State of one row: ``(w1, w2, w3, w4, x, y, phi, vx, vy, w)`` (``STATE_*``): wheel speeds, pose
+and body-frame velocity. The true plant of the ``paper`` dynamics is
 
     M qddot + D qdot = u - tau_d(t),        pdot = Rot(phi) F qdot,
 
 integrated with the classical fourth-order Runge-Kutta method on ``substeps`` equal physics steps
-per control period, under a zero-order hold on the control torque ``u``. The time-varying
-disturbance is evaluated at the Runge-Kutta stage times, so a smooth disturbance keeps the
-fourth order; white noise is held over the control period.
+per control period, under a zero-order hold on the control torque ``u``; its body velocity is
+``F qdot``. The ``newton_euler`` rigid body is integrated the same way (its wheel speeds are
+``J v``); the ``traction`` model with ROS2 (see :mod:`mecanum_gym.body_dynamics`). The time-varying
+disturbance is evaluated at the stage times, so a smooth disturbance keeps the order; white noise
+is held over the control period.
 
 Random numbers drawn during an episode (white-noise disturbance, sensor noise) come from a
 counter-based generator: ``normal(key, step, channel)``, with a key drawn per episode from the env's
@@ -28,7 +31,26 @@ import math
 import numba
 import numpy as np
 
+from mecanum_gym.body_dynamics import (
+    BODY_FRICTION,
+    BODY_RADIUS,
+    BODY_WHEEL_INERTIA,
+    DYNAMICS_NEWTON_EULER,
+    DYNAMICS_PAPER,
+    newton_euler_derivative,
+    ros2_step,
+    slip_velocity,
+    wheel_speeds_of,
+)
 from mecanum_gym.observation import FLOAT32_MAX, WHEEL_SPEED_SCALE
+
+# State layout of one row.
+STATE_WHEELS = 0
+STATE_POSE = 4
+STATE_VELOCITY = 7
+STATE_SIZE = 10
+#: The entries the paper's equations integrate (wheel speeds and pose).
+_PAPER_SIZE = 7
 
 # Trajectory rows: [kind, heading0, heading_rate, p0, p1, ...].
 TRAJ_COLS = 24
@@ -59,7 +81,9 @@ CFG_RATE_WEIGHT = 7
 CFG_NOISE_POSITION = 8
 CFG_NOISE_HEADING = 9
 CFG_NOISE_WHEEL = 10
-CFG_SIZE = 11
+CFG_DYNAMICS = 11
+CFG_SLIP_TOLERANCE = 12
+CFG_SIZE = 13
 
 # Status codes written by step_batch.
 STATUS_OK = 0
@@ -70,7 +94,9 @@ STATUS_BAD_ACTION = 3
 _CHANNEL_SENSOR = 1000
 
 #: Rows of the scratch array the kernel functions share (no allocation per robot and step).
-WORK_ROWS = 10
+WORK_ROWS = 14
+#: Columns of that scratch array.
+WORK_COLS = 16
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
@@ -250,28 +276,22 @@ def _derivative(
 
 
 @_jit
-def _rk4_piece(
-    s: np.ndarray,
-    u: np.ndarray,
+def _piece_disturbance(
+    dist: np.ndarray,
     ta: float,
     tb: float,
-    minv: np.ndarray,
-    fkin: np.ndarray,
-    friction: float,
-    dist: np.ndarray,
     noise: np.ndarray,
     weight: float,
     mean_dist: np.ndarray,
-    work: np.ndarray,
+    d0: np.ndarray,
+    dm: np.ndarray,
+    d1: np.ndarray,
 ) -> None:
-    """One classical RK4 step of ``s`` from ``ta`` to ``tb``, a piece free of disturbance jumps.
+    """The disturbance at the start, middle and end of a piece free of jumps into ``d0, dm, d1``.
 
-    Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist``.
+    Adds ``weight`` times its Simpson mean over the piece to ``mean_dist``.
     """
-    h = tb - ta
-    k1, k2, k3, k4, tmp = work[0, :7], work[1, :7], work[2, :7], work[3, :7], work[4, :7]
-    d0, dm, d1, net = work[5, :4], work[6, :4], work[7, :4], work[8, :4]
-    mid = ta + 0.5 * h
+    mid = ta + 0.5 * (tb - ta)
     smooth_disturbance(dist, ta, mid, d0)
     smooth_disturbance(dist, mid, mid, dm)
     smooth_disturbance(dist, tb, mid, d1)
@@ -280,28 +300,147 @@ def _rk4_piece(
         dm[j] += noise[j]
         d1[j] += noise[j]
         mean_dist[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
+
+
+@_jit
+def _rigid_derivative(
+    kind: int,
+    s: np.ndarray,
+    torque: np.ndarray,
+    minv: np.ndarray,
+    fkin: np.ndarray,
+    friction: float,
+    body: np.ndarray,
+    weight: float,
+    mean_force: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The derivative of a rigid model; adds ``weight`` times the ground's roller-axis force to ``mean_force``.
+
+    That force follows from each wheel's balance, ``I_w qddot = u - tau_d - D qdot - (R/sqrt2) f``.
+    """
+    if kind == DYNAMICS_PAPER:
+        _derivative(s, torque, minv, fkin, friction, out)
+    else:
+        newton_euler_derivative(s, torque, body, out)
+    arm = math.sqrt(2.0) / body[BODY_RADIUS]
+    d, iw = body[BODY_FRICTION], body[BODY_WHEEL_INERTIA]
+    for j in range(4):
+        mean_force[j] += weight * arm * (torque[j] - d * s[j] - iw * out[j])
+
+
+@_jit
+def _rk4_piece(
+    kind: int,
+    s: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    minv: np.ndarray,
+    fkin: np.ndarray,
+    friction: float,
+    body: np.ndarray,
+    dist: np.ndarray,
+    noise: np.ndarray,
+    weight: float,
+    mean_dist: np.ndarray,
+    mean_force: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One classical RK4 step of a rigid model from ``ta`` to ``tb``, a piece free of disturbance jumps.
+
+    Adds ``weight`` times the Simpson mean of the disturbance over the piece to ``mean_dist`` and
+    the RK4-weighted mean of the ground forces to ``mean_force``.
+    """
+    h = tb - ta
+    n = _PAPER_SIZE if kind == DYNAMICS_PAPER else STATE_SIZE
+    k1, k2, k3, k4, tmp = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n]
+    d0, dm, d1, net = work[5, :4], work[6, :4], work[7, :4], work[8, :4]
+    _piece_disturbance(dist, ta, tb, noise, weight, mean_dist, d0, dm, d1)
     for j in range(4):
         net[j] = u[j] - d0[j]
-    _derivative(s, net, minv, fkin, friction, k1)
-    for i in range(7):
+    _rigid_derivative(kind, s, net, minv, fkin, friction, body, weight / 6.0, mean_force, k1)
+    for i in range(n):
         tmp[i] = s[i] + 0.5 * h * k1[i]
     for j in range(4):
         net[j] = u[j] - dm[j]
-    _derivative(tmp, net, minv, fkin, friction, k2)
-    for i in range(7):
+    _rigid_derivative(kind, tmp, net, minv, fkin, friction, body, weight / 3.0, mean_force, k2)
+    for i in range(n):
         tmp[i] = s[i] + 0.5 * h * k2[i]
-    _derivative(tmp, net, minv, fkin, friction, k3)
-    for i in range(7):
+    _rigid_derivative(kind, tmp, net, minv, fkin, friction, body, weight / 3.0, mean_force, k3)
+    for i in range(n):
         tmp[i] = s[i] + h * k3[i]
     for j in range(4):
         net[j] = u[j] - d1[j]
-    _derivative(tmp, net, minv, fkin, friction, k4)
-    for i in range(7):
+    _rigid_derivative(kind, tmp, net, minv, fkin, friction, body, weight / 6.0, mean_force, k4)
+    for i in range(n):
         s[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+#: Bounds of the step-size change per ROS2 step, and the safety factor of the step-size control.
+_GROW, _SHRINK, _SAFETY = 4.0, 0.2, 0.9
+#: The smallest ROS2 step as a fraction of the piece: the step-size control stops shrinking there.
+_MIN_FRACTION = 1e-6
+
+
+@_jit
+def _ros2_piece(
+    s: np.ndarray,
+    u: np.ndarray,
+    ta: float,
+    tb: float,
+    body: np.ndarray,
+    tolerance: float,
+    dist: np.ndarray,
+    noise: np.ndarray,
+    weight: float,
+    mean_dist: np.ndarray,
+    mean_force: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """The slip model from ``ta`` to ``tb`` (a piece free of disturbance jumps) by adaptive ROS2 steps.
+
+    The first step tries the whole piece; a step whose error norm exceeds 1 is rejected and
+    retried shorter, an accepted one proposes the next, ``h * clip(0.9 / sqrt(err), 0.2, 4)``
+    (the error estimate is of order 2). Every draw of the step sequence depends on the row alone.
+    """
+    n = s.shape[0]
+    trial = work[2, :n]
+    d0, dm, d1, net0, net1 = work[8, :4], work[9, :4], work[10, :4], work[11, :4], work[12, :4]
+    force = work[2, n : n + 4]
+    _piece_disturbance(dist, ta, tb, noise, weight, mean_dist, d0, dm, d1)
+    mid = ta + 0.5 * (tb - ta)
+    length = tb - ta
+    h = length
+    t = ta
+    for j in range(4):
+        net1[j] = u[j] - d0[j]
+    while t < tb:
+        t_end = tb if t + h >= tb else t + h
+        step = t_end - t
+        for j in range(4):
+            net0[j] = net1[j]
+        smooth_disturbance(dist, t_end, mid, d1)
+        for j in range(4):
+            d1[j] = u[j] - d1[j] - noise[j]
+        err = ros2_step(s, net0, d1, step, body, tolerance, trial, force, work)
+        if err <= 1.0 or h <= _MIN_FRACTION * length:
+            for i in range(n):
+                s[i] = trial[i]
+            for j in range(4):
+                mean_force[j] += (step / length) * weight * force[j]
+                net1[j] = d1[j]
+            t = t_end
+        else:
+            for j in range(4):
+                net1[j] = net0[j]
+        h = step * min(_GROW, max(_SHRINK, _SAFETY / math.sqrt(max(err, 1e-12))))
+        h = max(h, _MIN_FRACTION * length)
 
 
 @_jit
 def integrate_control_period(
+    kind: int,
     s: np.ndarray,
     u: np.ndarray,
     step: np.int64,
@@ -310,28 +449,54 @@ def integrate_control_period(
     minv: np.ndarray,
     fkin: np.ndarray,
     friction: float,
+    body: np.ndarray,
+    tolerance: float,
     dist: np.ndarray,
     noise: np.ndarray,
     mean_dist: np.ndarray,
+    mean_force: np.ndarray,
     work: np.ndarray,
 ) -> None:
-    """Advance one row's state ``s`` in place over control step ``step`` with RK4.
+    """Advance one row's state ``s`` in place over control step ``step``.
 
-    ``u`` is held; the applied disturbance is ``smooth_disturbance(t) + noise``. A physics step
-    that contains a jump of the disturbance (a window edge, a square wave's switch) is split at
-    the jump, so the order of the method is kept. The mean disturbance over the period is written
-    to ``mean_dist``. Step boundaries are computed from the step index, so the end of one physics
-    step is bit for bit the start of the next. ``work`` is scratch space, ``(WORK_ROWS, 9)``.
+    ``kind`` is the body model (``DYNAMICS_*``): the rigid ones are integrated with RK4, the slip
+    model with adaptive ROS2 steps good to ``tolerance``. ``u`` is held; the applied disturbance is ``smooth_disturbance(t) + noise``.
+    A physics step that contains a jump of the disturbance (a window edge, a square wave's switch)
+    is split at the jump, so the order of the method is kept. The mean disturbance over the period
+    is written to ``mean_dist``, the mean ground force along each roller axis to ``mean_force``.
+    Step boundaries are computed from the step index, so the end of one physics step is bit for
+    bit the start of the next. The entries a model does not integrate are set from the others
+    (``v = F qdot`` for ``paper``, ``qdot = J v`` for ``newton_euler``). ``work`` is scratch space,
+    ``(WORK_ROWS, WORK_COLS)``.
     """
     for j in range(4):
         mean_dist[j] = 0.0
+        mean_force[j] = 0.0
     for n in range(substeps):
         ta = (step + n / substeps) * dt
         tb = (step + (n + 1.0) / substeps) * dt
         while ta < tb:
             te = next_edge(dist, ta, tb)
-            _rk4_piece(s, u, ta, te, minv, fkin, friction, dist, noise, (te - ta) / dt, mean_dist, work)
+            weight = (te - ta) / dt
+            if kind == DYNAMICS_PAPER or kind == DYNAMICS_NEWTON_EULER:
+                _rk4_piece(
+                    kind, s, u, ta, te, minv, fkin, friction, body, dist, noise, weight, mean_dist,
+                    mean_force, work,
+                )  # fmt: skip
+            else:
+                _ros2_piece(
+                    s, u, ta, te, body, tolerance, dist, noise, weight, mean_dist,
+                    mean_force, work,
+                )  # fmt: skip
             ta = te
+    if kind == DYNAMICS_PAPER:
+        for r in range(3):
+            acc = 0.0
+            for j in range(4):
+                acc += fkin[r, j] * s[STATE_WHEELS + j]
+            s[STATE_VELOCITY + r] = acc
+    elif kind == DYNAMICS_NEWTON_EULER:
+        wheel_speeds_of(s, body, s[STATE_WHEELS : STATE_WHEELS + 4])
 
 
 @_jit
@@ -427,6 +592,7 @@ def step_rows(
     minv: np.ndarray,
     fkin: np.ndarray,
     friction: np.ndarray,
+    body: np.ndarray,
     traj: np.ndarray,
     dist: np.ndarray,
     keys: np.ndarray,
@@ -437,24 +603,29 @@ def step_rows(
     ref_pose: np.ndarray,
     torque: np.ndarray,
     mean_dist: np.ndarray,
+    traction: np.ndarray,
+    slip: np.ndarray,
     saturated: np.ndarray,
 ) -> None:
     """Advance the active rows ``lo <= i < hi`` by one control period, in place.
 
     The action (normalised torques, finite: see :func:`first_bad_action`) is clipped to
     ``[-1, 1]`` and scaled by the torque limit, then held over the period. Writes the new state,
-    observation, reward, status (``STATUS_*``), reference pose, applied torque, mean disturbance
+    observation, reward, status (``STATUS_*``), reference pose, applied torque, mean disturbance,
+    mean ground force along each roller axis (``traction``), slip velocity at the end of the period
     and whether some torque was at the limit. A row whose state would stop being finite keeps its last
     finite state and gets ``STATUS_NON_FINITE``.
     """
     dt = config[CFG_DT]
     substeps = int(config[CFG_SUBSTEPS])
     limit = config[CFG_TORQUE_LIMIT]
-    work = np.empty((WORK_ROWS, 9))
+    kind = int(config[CFG_DYNAMICS])
+    tolerance = config[CFG_SLIP_TOLERANCE]
+    work = np.empty((WORK_ROWS, WORK_COLS))
     u = np.empty(4)
     noise = np.empty(4)
-    saved = np.empty(7)
-    ref = work[9]
+    saved = np.empty(STATE_SIZE)
+    ref = work[WORK_ROWS - 1]
     for i in range(lo, hi):
         if not active[i]:
             continue
@@ -473,10 +644,11 @@ def step_rows(
         s = state[i]
         saved[:] = s
         integrate_control_period(
-            s, u, steps[i], dt, substeps, minv[i], fkin[i], friction[i], dist[i], noise, mean_dist[i], work
-        )
+            kind, s, u, steps[i], dt, substeps, minv[i], fkin[i], friction[i], body[i], tolerance,
+            dist[i], noise, mean_dist[i], traction[i], work,
+        )  # fmt: skip
         finite = True
-        for k in range(7):
+        for k in range(STATE_SIZE):
             if not math.isfinite(s[k]):
                 finite = False
         if not finite:
@@ -486,6 +658,7 @@ def step_rows(
             observe(s, steps[i], traj[i], keys[i], config, obs[i], ref_pose[i], ref)
             continue
         steps[i] += 1
+        slip_velocity(s, body[i], slip[i])
         for j in range(4):
             torque[i, j] = u[j]
         saturated[i] = sat
@@ -514,6 +687,7 @@ def step_batch_parallel(
     minv: np.ndarray,
     fkin: np.ndarray,
     friction: np.ndarray,
+    body: np.ndarray,
     traj: np.ndarray,
     dist: np.ndarray,
     keys: np.ndarray,
@@ -524,6 +698,8 @@ def step_batch_parallel(
     ref_pose: np.ndarray,
     torque: np.ndarray,
     mean_dist: np.ndarray,
+    traction: np.ndarray,
+    slip: np.ndarray,
     saturated: np.ndarray,
 ) -> None:
     """:func:`step_rows` over all rows, in chunks spread over the CPU's threads.
@@ -534,6 +710,6 @@ def step_batch_parallel(
     for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
         step_rows(
             c * _CHUNK, min(n, (c + 1) * _CHUNK), active, action, state, steps, minv, fkin,
-            friction, traj, dist, keys, config, obs, reward, status, ref_pose, torque, mean_dist,
-            saturated,
+            friction, body, traj, dist, keys, config, obs, reward, status, ref_pose, torque,
+            mean_dist, traction, slip, saturated,
         )  # fmt: skip

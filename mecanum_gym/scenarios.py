@@ -45,10 +45,14 @@ from numpy.typing import NDArray
 from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.specs import check_fields, check_value, to_spec
+from mecanum_gym.traction import Traction, make_traction
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
 
-__all__ = ["PRESETS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario"]
+__all__ = ["PRESETS", "RIGID_DYNAMICS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario"]
+
+#: The rigid body models a scenario's ``dynamics`` may name.
+RIGID_DYNAMICS = ("paper", "newton_euler")
 
 
 @dataclass(frozen=True)
@@ -81,6 +85,8 @@ class EpisodeDraw:
     :param disturbances: the kernel table of the disturbances.
     :param initial_pose: ``(x, y, phi)`` at ``t = 0`` (the robot starts at rest).
     :param noise_key: key of the counter-based generator of in-episode noise.
+    :param traction: ``(mu, s_0, normal loads)`` of the contact, ``None`` for rollers that never
+        slip.
     """
 
     robot: RobotParams
@@ -88,6 +94,7 @@ class EpisodeDraw:
     disturbances: NDArray[np.float64]
     initial_pose: NDArray[np.float64]
     noise_key: int
+    traction: tuple[float, float, NDArray[np.float64]] | None = None
 
 
 def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -117,6 +124,13 @@ class Scenario:
     :param initial_offset: initial pose minus the reference pose at ``t = 0``.
     :param initial_offset_range: half-widths of a uniform random addition to ``initial_offset``.
     :param description: one line for tables and plots.
+    :param dynamics: the rigid body model: ``"paper"`` (the paper's ``M qddot + D qdot = u -
+        tau_d`` in the wheel speeds, the reproduction) or ``"newton_euler"`` (the rigid body on
+        rollers that never slip, with the velocity-product terms; see
+        :mod:`mecanum_gym.body_dynamics`). Ignored when ``traction`` is set.
+    :param traction: the floor's grip on the rollers (:class:`~mecanum_gym.traction.Traction` or a
+        mapping of its fields); ``None``: rollers that never slip. With it the body is the slip
+        model, whose limit of infinite grip is ``newton_euler``.
     """
 
     name: str = "custom"
@@ -130,8 +144,13 @@ class Scenario:
     initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
     initial_offset_range: tuple[float, float, float] = (0.0, 0.0, 0.0)
     description: str = ""
+    dynamics: str = "paper"
+    traction: Traction | None = None
 
     def __post_init__(self) -> None:
+        if self.dynamics not in RIGID_DYNAMICS:
+            raise ValueError(f"dynamics must be one of {list(RIGID_DYNAMICS)}, got {self.dynamics!r}")
+        object.__setattr__(self, "traction", make_traction(self.traction))
         object.__setattr__(self, "trajectory", make_trajectory(self.trajectory))
         object.__setattr__(self, "disturbances", make_disturbances(self.disturbances))
         object.__setattr__(self, "uncertainty", make_uncertainty(self.uncertainty))
@@ -141,6 +160,8 @@ class Scenario:
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be RobotParams or a mapping, got {robot!r}")
         object.__setattr__(self, "robot", robot)
+        if self.traction is not None:
+            self.traction.check(robot)
         noise = self.sensor_noise
         if isinstance(noise, Mapping):
             noise = SensorNoise(**check_fields(SensorNoise, noise, "sensor_noise"))
@@ -159,6 +180,11 @@ class Scenario:
             _vector3(self.initial_offset_range, "initial_offset_range", nonnegative=True),
         )
 
+    @property
+    def body_model(self) -> str:
+        """The model integrated: ``"traction"`` when the scenario has one, else ``dynamics``."""
+        return "traction" if self.traction is not None else self.dynamics
+
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced; values may be plain data.
 
@@ -174,7 +200,7 @@ class Scenario:
         """Draw one episode.
 
         The order of the draws is fixed: true robot, trajectory, disturbances, initial offset,
-        noise key.
+        noise key, traction.
 
         :param rng: the env's ``np_random``.
         :param options: ``reset`` options: ``initial_pose`` (x, y, phi) replaces the drawn start;
@@ -200,7 +226,8 @@ class Scenario:
             if not isinstance(options["robot"], Mapping):
                 raise ValueError("options['robot'] must be a mapping of parameter values")
             robot = robot.replace(**options["robot"])
-        return EpisodeDraw(robot, trajectory, disturbances, pose.astype(np.float64), noise_key)
+        traction = None if self.traction is None else self.traction.draw(robot, rng)
+        return EpisodeDraw(robot, trajectory, disturbances, pose.astype(np.float64), noise_key, traction)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (YAML/JSON); :func:`make_scenario` reads it back."""
@@ -216,6 +243,8 @@ class Scenario:
             "initial_offset": list(self.initial_offset),
             "initial_offset_range": list(self.initial_offset_range),
             "description": self.description,
+            "dynamics": self.dynamics,
+            "traction": None if self.traction is None else self.traction.to_dict(),
         }
 
 

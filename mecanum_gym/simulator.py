@@ -16,14 +16,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym import kernel
+from mecanum_gym.body_dynamics import BODY_COLS, DYNAMICS, encode_body
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
 
-__all__ = ["RK4_STABILITY_LIMIT", "TERMINATION_REASONS", "BatchSimulator", "SimulationConfig"]
+__all__ = [
+    "EXPLICIT_STABILITY_LIMITS",
+    "RK4_STABILITY_LIMIT",
+    "TERMINATION_REASONS",
+    "BatchSimulator",
+    "SimulationConfig",
+]
 
 #: Where the real negative axis leaves the stability region of classical RK4: ``|h lambda| < 2.785``.
 RK4_STABILITY_LIMIT = 2.785
+
+#: The same bound for the part each body model integrates explicitly: RK4 for the rigid models,
+#: Heun's method (ROS2 without its contact Jacobian) for the wheels' viscous friction in the slip
+#: model, whose stiff contact is implicit.
+EXPLICIT_STABILITY_LIMITS = {"paper": RK4_STABILITY_LIMIT, "newton_euler": RK4_STABILITY_LIMIT, "traction": 2.0}
 
 #: ``info["termination_reason"]`` for each terminating kernel status.
 TERMINATION_REASONS = {
@@ -40,15 +52,19 @@ class SimulationConfig:
         default, 10 ms, is the period of a typical embedded wheel-speed loop and gives RL agents
         episodes of 3000 decisions for the paper's 30 s; use 0.001 for a 1 kHz loop closest to the
         paper's continuous-time runs.
-    :param physics_substeps: RK4 steps per control period. The default, 1, keeps a whole
+    :param physics_substeps: integrator steps per control period. The default, 1, keeps a whole
         ``paper`` episode within 1e-6 m of a solution with 1e-5 s physics steps (see
         ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
-        14 1/s, far inside RK4's stability region at 10 ms.
+        14 1/s, far inside RK4's stability region at 10 ms. The slip model's accuracy against
+        the step is measured by ``python -m benchmarks.traction_integrator``.
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
+    :param slip_tolerance: the slip model's local error tolerance: each ROS2 step keeps its error
+        estimate below ``slip_tolerance * (1 + |y_i|)`` in RMS over the state, in SI units (see
+        :mod:`mecanum_gym.body_dynamics`). Unused by the rigid models.
     """
 
     control_period: float = 0.01
@@ -58,6 +74,7 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
+    slip_tolerance: float = 1e-5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -71,7 +88,9 @@ class SimulationConfig:
         object.__setattr__(self, "physics_substeps", int(self.physics_substeps))
         if self.physics_substeps < 1:
             raise ValueError(f"physics_substeps must be >= 1, got {self.physics_substeps}")
-        for name in ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale"):
+        for name in (
+            "control_period", "error_bound", "reward_position_scale", "reward_heading_scale", "slip_tolerance",
+        ):  # fmt: skip
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("reward_effort_weight", "reward_rate_weight"):
@@ -125,12 +144,15 @@ class BatchSimulator:
         self.cfg[kernel.CFG_NOISE_POSITION] = scenario.sensor_noise.position
         self.cfg[kernel.CFG_NOISE_HEADING] = scenario.sensor_noise.heading
         self.cfg[kernel.CFG_NOISE_WHEEL] = scenario.sensor_noise.wheel_speed
+        self.cfg[kernel.CFG_DYNAMICS] = DYNAMICS[scenario.body_model]
+        self.cfg[kernel.CFG_SLIP_TOLERANCE] = config.slip_tolerance
         k = max(1, len(scenario.disturbances))
-        self.state = np.zeros((n, 7))
+        self.state = np.zeros((n, kernel.STATE_SIZE))
         self.steps = np.zeros(n, dtype=np.int64)
         self.minv = np.zeros((n, 4, 4))
         self.fkin = np.zeros((n, 3, 4))
         self.friction = np.zeros(n)
+        self.body = np.zeros((n, BODY_COLS))
         self.traj = np.zeros((n, kernel.TRAJ_COLS))
         self.dist = np.zeros((n, k, kernel.DIST_COLS))
         self.keys = np.zeros(n, dtype=np.uint64)
@@ -140,24 +162,26 @@ class BatchSimulator:
         self.ref_pose = np.zeros((n, 3))
         self.torque = np.zeros((n, 4))
         self.mean_dist = np.zeros((n, 4))
+        self.traction = np.zeros((n, 4))
+        self.slip = np.zeros((n, 4))
         self.saturated = np.zeros(n, dtype=bool)
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
         self._arrays = (
-            self.state, self.steps, self.minv, self.fkin, self.friction, self.traj, self.dist,
-            self.keys, self.cfg, self.obs, self.reward, self.status, self.ref_pose, self.torque,
-            self.mean_dist, self.saturated,
+            self.state, self.steps, self.minv, self.fkin, self.friction, self.body, self.traj,
+            self.dist, self.keys, self.cfg, self.obs, self.reward, self.status, self.ref_pose,
+            self.torque, self.mean_dist, self.traction, self.slip, self.saturated,
         )  # fmt: skip
 
     def _check_stable(self, robot: RobotParams) -> None:
         rate = friction_rate(robot)
         h = self.config.physics_step
-        if h * rate >= RK4_STABILITY_LIMIT:
+        limit = EXPLICIT_STABILITY_LIMITS[self.scenario.body_model]
+        if h * rate >= limit:
             raise ValueError(
                 f"physics step {h:.4g} s (control_period / physics_substeps) cannot be integrated "
-                f"stably: the fastest wheel mode decays at {rate:.4g} 1/s and RK4 needs "
-                f"step * rate < {RK4_STABILITY_LIMIT}; use a physics step below "
-                f"{RK4_STABILITY_LIMIT / rate:.4g} s"
+                f"stably: the fastest wheel mode decays at {rate:.4g} 1/s and the integrator needs "
+                f"step * rate < {limit}; use a physics step below {limit / rate:.4g} s"
             )
 
     def load(self, rows: Sequence[int], draws: Sequence[EpisodeDraw]) -> None:
@@ -167,12 +191,13 @@ class BatchSimulator:
                 raise ValueError("episode draw does not match the scenario's disturbance table")
             self._check_stable(draw.robot)
             self.robots[i] = draw.robot
-            self.state[i, :4] = 0.0
-            self.state[i, 4:7] = draw.initial_pose
+            self.state[i] = 0.0
+            self.state[i, kernel.STATE_POSE : kernel.STATE_POSE + 3] = draw.initial_pose
             self.steps[i] = 0
             self.minv[i] = np.linalg.inv(inertia_matrix(draw.robot))
             self.fkin[i] = forward_kinematics_matrix(draw.robot)
             self.friction[i] = draw.robot.friction
+            self.body[i] = encode_body(draw.robot, *(draw.traction or ()))
             self.traj[i] = draw.trajectory
             self.dist[i] = draw.disturbances
             self.keys[i] = np.uint64(draw.noise_key)
@@ -180,6 +205,8 @@ class BatchSimulator:
             self.status[i] = kernel.STATUS_OK
             self.torque[i] = 0.0
             self.mean_dist[i] = 0.0
+            self.traction[i] = 0.0
+            self.slip[i] = 0.0
             self.saturated[i] = False
         kernel.observe_batch(
             np.asarray(rows, dtype=np.int64), self.state, self.steps, self.traj, self.keys,
@@ -228,6 +255,9 @@ class BatchSimulator:
             "torque": self.torque[i].copy(),
             "disturbance": self.mean_dist[i].copy(),
             "saturated": bool(self.saturated[i]),
+            "body_velocity": self.state[i, kernel.STATE_VELOCITY : kernel.STATE_VELOCITY + 3].copy(),
+            "wheel_slip": self.slip[i].copy(),
+            "traction_force": self.traction[i].copy(),
         }
         if self.status[i] in TERMINATION_REASONS:
             info["termination_reason"] = TERMINATION_REASONS[int(self.status[i])]

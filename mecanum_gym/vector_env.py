@@ -147,6 +147,9 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             "torque": sim.torque,
             "disturbance": sim.mean_dist,
             "saturated": sim.saturated,
+            "body_velocity": sim.state[:, 7:10],
+            "wheel_slip": sim.slip,
+            "traction_force": sim.traction,
         }
         infos: dict[str, Any] = {}
         for key, value in values.items():
