@@ -22,9 +22,19 @@ name               what it is
 ``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
 ``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
 ``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
+``randomized_s2r`` ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
+                   episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
+                   Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
+                   512-4096 counts per revolution.
+``paper_s2r``      ``paper`` with fixed mid-range effects, deterministic (for figures): delay and
+                   latency of one period (10 ms), lag 30 ms, Coulomb 1.5 N m, 2048 counts.
+``slippery``       ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
+                   coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
 =================  =================================================================================
 
-The four harder presets also draw the start in +-0.1 m and +-0.05 rad around the path, so that
+The delays of the two ``_s2r`` presets are whole numbers of the default 10 ms control period (and
+of 1, 2, 5 ms); another period that does not divide them is refused. The four harder presets also
+draw the start in +-0.1 m and +-0.05 rad around the path, so that
 each seed is another episode.
 
 The default torque limit, 30 N m a wheel, is what a 98 kg platform with four geared 400 W motors
@@ -43,6 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_disturbances
+from mecanum_gym.plant import Actuator, Sensors, make_actuator, make_sensors
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.specs import check_fields, check_value, to_spec
 from mecanum_gym.traction import Traction, make_traction
@@ -85,6 +96,8 @@ class EpisodeDraw:
     :param disturbances: the kernel table of the disturbances.
     :param initial_pose: ``(x, y, phi)`` at ``t = 0`` (the robot starts at rest).
     :param noise_key: key of the counter-based generator of in-episode noise.
+    :param actuator: the actuator of the episode (fixed values).
+    :param sensors: the sensors of the episode (fixed values).
     :param traction: ``(mu, s_0, normal loads)`` of the contact, ``None`` for rollers that never
         slip.
     """
@@ -94,6 +107,8 @@ class EpisodeDraw:
     disturbances: NDArray[np.float64]
     initial_pose: NDArray[np.float64]
     noise_key: int
+    actuator: Actuator = field(default_factory=Actuator)
+    sensors: Sensors = field(default_factory=Sensors)
     traction: tuple[float, float, NDArray[np.float64]] | None = None
 
 
@@ -119,6 +134,10 @@ class Scenario:
     :param robot: the nominal robot, the only one controllers know.
     :param uncertainty: factors from the nominal to the true robot.
     :param sensor_noise: measurement noise.
+    :param actuator: delay, lag, torque-speed line and dry friction of the wheel drives
+        (:class:`~mecanum_gym.plant.Actuator`; default: ideal).
+    :param sensors: latency and encoders (:class:`~mecanum_gym.plant.Sensors`; default: exact,
+        current measurements).
     :param torque_limit: actuator saturation per wheel, N m; the action 1.0 maps to it.
     :param duration: episode length, s (truncation).
     :param initial_offset: initial pose minus the reference pose at ``t = 0``.
@@ -139,6 +158,8 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     uncertainty: ParameterUncertainty = field(default_factory=ParameterUncertainty)
     sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    actuator: Actuator = field(default_factory=Actuator)
+    sensors: Sensors = field(default_factory=Sensors)
     torque_limit: float = 30.0
     duration: float = 30.0
     initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
@@ -160,14 +181,20 @@ class Scenario:
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be RobotParams or a mapping, got {robot!r}")
         object.__setattr__(self, "robot", robot)
-        if self.traction is not None:
-            self.traction.check(robot)
         noise = self.sensor_noise
         if isinstance(noise, Mapping):
             noise = SensorNoise(**check_fields(SensorNoise, noise, "sensor_noise"))
         if not isinstance(noise, SensorNoise):
             raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
         object.__setattr__(self, "sensor_noise", noise)
+        object.__setattr__(self, "actuator", make_actuator(self.actuator))
+        if self.traction is not None:
+            self.traction.check(robot)
+        if self.body_model != "paper" and self.actuator.coulomb_friction != 0.0:
+            raise ValueError(
+                f"actuator.coulomb_friction is only modelled with the paper's dynamics, not with {self.body_model}"
+            )
+        object.__setattr__(self, "sensors", make_sensors(self.sensors))
         for name in ("torque_limit", "duration"):
             value = check_value(getattr(self, name), name, allow_range=False)
             if not (0.0 < value < math.inf):  # type: ignore[operator]
@@ -200,7 +227,7 @@ class Scenario:
         """Draw one episode.
 
         The order of the draws is fixed: true robot, trajectory, disturbances, initial offset,
-        noise key, traction.
+        noise key, actuator, sensors, traction (a fixed value draws nothing).
 
         :param rng: the env's ``np_random``.
         :param options: ``reset`` options: ``initial_pose`` (x, y, phi) replaces the drawn start;
@@ -218,6 +245,8 @@ class Scenario:
             self.initial_offset_range
         )
         noise_key = int(rng.integers(0, 2**63 - 1))
+        actuator = self.actuator.sample(rng)
+        sensors = self.sensors.sample(rng)
         start, _, _ = evaluate_row(trajectory, [0.0])
         pose = start[0] + offset
         if options.get("initial_pose") is not None:
@@ -227,7 +256,9 @@ class Scenario:
                 raise ValueError("options['robot'] must be a mapping of parameter values")
             robot = robot.replace(**options["robot"])
         traction = None if self.traction is None else self.traction.draw(robot, rng)
-        return EpisodeDraw(robot, trajectory, disturbances, pose.astype(np.float64), noise_key, traction)
+        return EpisodeDraw(
+            robot, trajectory, disturbances, pose.astype(np.float64), noise_key, actuator, sensors, traction
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (YAML/JSON); :func:`make_scenario` reads it back."""
@@ -238,6 +269,8 @@ class Scenario:
             "robot": self.robot.to_dict(),
             "uncertainty": self.uncertainty.to_dict(),
             "sensor_noise": {f.name: getattr(self.sensor_noise, f.name) for f in fields(SensorNoise)},
+            "actuator": self.actuator.to_dict(),
+            "sensors": self.sensors.to_dict(),
             "torque_limit": self.torque_limit,
             "duration": self.duration,
             "initial_offset": list(self.initial_offset),
@@ -331,7 +364,31 @@ PRESETS: dict[str, Scenario] = {
         initial_offset_range=_START_SPREAD,
         description="square path with sharp corners, paper disturbance of amplitude 1-3 N m",
     ),
+    "slippery": _paper(
+        name="slippery",
+        traction=Traction(friction_coefficient=(0.3, 0.5)),
+        description="paper on a slippery floor: rollers with a friction coefficient drawn in 0.3-0.5",
+    ),
 }
+
+
+#: The real-robot effects of ``randomized_s2r``, drawn per episode (see the README's section on
+#: real-robot effects for where the ranges come from).
+S2R_ACTUATOR = Actuator(delay=(0.0, 0.02), time_constant=(0.01, 0.05), coulomb_friction=(0.0, 3.0))
+S2R_SENSORS = Sensors(latency=(0.0, 0.02), encoder_counts=(512.0, 4096.0))
+PRESETS["randomized_s2r"] = replace(
+    PRESETS["randomized"],
+    name="randomized_s2r",
+    actuator=S2R_ACTUATOR,
+    sensors=S2R_SENSORS,
+    description="randomized with actuator delay, lag, Coulomb friction, sensor latency and encoders",
+)
+PRESETS["paper_s2r"] = _paper(
+    name="paper_s2r",
+    actuator=Actuator(delay=0.01, time_constant=0.03, coulomb_friction=1.5),
+    sensors=Sensors(latency=0.01, encoder_counts=2048.0),
+    description="paper with 10 ms delay and latency, 30 ms lag, 1.5 N m Coulomb, 2048-count encoders",
+)
 
 
 def make_scenario(spec: Any = "paper", **overrides: Any) -> Scenario:
