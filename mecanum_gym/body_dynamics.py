@@ -151,7 +151,9 @@ def ground_force_of_wheels(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out:
 
 
 @_jit
-def newton_euler_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+def newton_euler_derivative(
+    t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray
+) -> None:
     """The rigid body on no-slip rollers: the rates of the body velocity, wheel speeds and pose."""
     vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
     m, d, k = plant[P_MASS], plant[P_FRICTION], plant[P_LEVER]
@@ -193,7 +195,10 @@ def _add_contact_response(force: np.ndarray, plant: np.ndarray, out: np.ndarray)
 
 @_jit
 def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """The body and four wheels with slip; the contact forces ``-mu N tanh(s / s_0)`` go to ``out[S_GROUND_IMPULSE:]``."""
+    """The body and four wheels with slip; ``out[S_GROUND_IMPULSE:]`` gets the contact forces.
+
+    The forces are ``-mu N tanh(s / s_0)`` of the slip velocities ``s`` (:func:`slip_velocity`).
+    """
     force = out[S_GROUND_IMPULSE : S_GROUND_IMPULSE + 4]
     slip_velocity(x, plant, force)
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]

@@ -192,7 +192,8 @@ class Scenario:
             self.traction.check(robot)
         if self.body_model != "paper" and self.actuator.coulomb_friction != 0.0:
             raise ValueError(
-                f"actuator.coulomb_friction is only modelled with the paper's dynamics, not with {self.body_model}"
+                "actuator.coulomb_friction is only modelled with the paper's dynamics, "
+                f"not with {self.body_model}"
             )
         object.__setattr__(self, "sensors", make_sensors(self.sensors))
         for name in ("torque_limit", "duration"):

@@ -87,9 +87,8 @@ class SimulationConfig:
         object.__setattr__(self, "physics_substeps", int(self.physics_substeps))
         if self.physics_substeps < 1:
             raise ValueError(f"physics_substeps must be >= 1, got {self.physics_substeps}")
-        for name in (
-            "control_period", "error_bound", "reward_position_scale", "reward_heading_scale", "slip_tolerance",
-        ):  # fmt: skip
+        positive = ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale")
+        for name in (*positive, "slip_tolerance"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("reward_effort_weight", "reward_rate_weight"):

@@ -122,7 +122,9 @@ class Traction:
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form."""
         return {
-            f.name: list(getattr(self, f.name)) if isinstance(getattr(self, f.name), tuple) else getattr(self, f.name)
+            f.name: list(getattr(self, f.name))
+            if isinstance(getattr(self, f.name), tuple)
+            else getattr(self, f.name)
             for f in fields(self)
         }
 

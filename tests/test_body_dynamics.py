@@ -101,7 +101,9 @@ def test_the_paper_energy_on_rigid_wheel_speeds_is_the_body_energy() -> None:
     states, _ = run_open_loop(random_torques(80, 10.0), dynamics="newton_euler")
     for s in states[1:]:
         body = state_from_body(s[POSE : POSE + 3], s[V : V + 3], s[W : W + 4])
-        np.testing.assert_allclose(paper_kinetic_energy(robot, s[W : W + 4]), kinetic_energy(robot, body), rtol=1e-12)
+        np.testing.assert_allclose(
+            paper_kinetic_energy(robot, s[W : W + 4]), kinetic_energy(robot, body), rtol=1e-12
+        )
         np.testing.assert_allclose(s[W : W + 4], inverse_kinematics_matrix(robot) @ s[V : V + 3], atol=1e-10)
 
 
@@ -126,7 +128,12 @@ def test_slip_model_matches_the_reference_body_and_wheels() -> None:
     rhs = slip_rhs(robot, held(torques, PERIOD), 0.6, 0.02, static_normal_loads(robot))
     y0 = state_from_body((0.0, 0.0, 0.2), (0.0, 0.0, 0.0), np.zeros(4))
     ref = integrate(rhs, y0, PERIOD, len(torques), method="Radau", rtol=1e-10, atol=1e-12)
-    assert np.abs(ref[:, 6:] - (inverse_kinematics_matrix(robot) @ np.array([body_velocity(y) for y in ref]).T).T).max() > 0.1
+    assert (
+        np.abs(
+            ref[:, 6:] - (inverse_kinematics_matrix(robot) @ np.array([body_velocity(y) for y in ref]).T).T
+        ).max()
+        > 0.1
+    )
     np.testing.assert_allclose(states[:, POSE : POSE + 3], ref[:, :3], atol=2e-5, rtol=0)
     np.testing.assert_allclose(states[:, W : W + 4], ref[:, 6:], atol=2e-2, rtol=0)
 
@@ -146,7 +153,10 @@ def test_slip_model_converges_to_newton_euler_under_nnasmc_on_the_paper_episode(
     import baselines
 
     poses = {}
-    for name, extra in (("rigid", {"dynamics": "newton_euler"}), ("slip", {"traction": {"friction_coefficient": 10.0}})):
+    for name, extra in (
+        ("rigid", {"dynamics": "newton_euler"}),
+        ("slip", {"traction": {"friction_coefficient": 10.0}}),
+    ):
         env = MecanumTrackEnv(scenario="paper", **extra)
         policy = baselines.make("nnasmc", env)
         obs, info = env.reset(seed=0)
@@ -177,7 +187,9 @@ def test_reference_slip_model_balances_work_kinetic_energy_and_dissipation() -> 
         viscous = robot.friction * float(y[6:10] @ y[6:10])
         return np.concatenate([rhs(t, y[:10]), [power_in, viscous, -float(force @ slip)]])
 
-    sol = solve_ivp(augmented, (0.0, 0.3), np.zeros(13), method="Radau", rtol=1e-10, atol=1e-12, max_step=PERIOD)
+    sol = solve_ivp(
+        augmented, (0.0, 0.3), np.zeros(13), method="Radau", rtol=1e-10, atol=1e-12, max_step=PERIOD
+    )
     end = sol.y[:, -1]
     assert end[12] > 1.0  # it did slip
     assert end[10] == pytest.approx(kinetic_energy(robot, end[:10]) + end[11] + end[12], rel=1e-7)
@@ -195,7 +207,12 @@ def test_kernel_energy_while_sliding_work_equals_kinetic_energy_plus_dissipation
     slips = []
     for s in states:
         sim.state[0] = s
-        slips.append(np.abs((robot.wheel_radius / math.sqrt(2.0)) * (inverse_kinematics_matrix(robot) @ s[V : V + 3] - s[W : W + 4])))
+        slips.append(
+            np.abs(
+                (robot.wheel_radius / math.sqrt(2.0))
+                * (inverse_kinematics_matrix(robot) @ s[V : V + 3] - s[W : W + 4])
+            )
+        )
     slips = np.array(slips)
     dissipated = np.sum(0.5 * (slips[1:] + slips[:-1]) @ (mu * loads)) * PERIOD
     assert slips[10:].min() > 0.5
@@ -222,7 +239,9 @@ def straight_push_limit(robot: RobotParams, mu: float) -> float:
     r = robot.wheel_radius
     # forward acceleration of the rigid body a = (4 u / R) / (m + 4 I_w / R^2), wheel qddot = a / R;
     # each roller carries f = (sqrt2 / R) (u - I_w qddot) (no viscous friction at rest)
-    per_torque = (math.sqrt(2.0) / r) * (1.0 - robot.wheel_inertia * (4.0 / r) / (robot.mass + 4.0 * robot.wheel_inertia / r**2) / r)
+    per_torque = (math.sqrt(2.0) / r) * (
+        1.0 - robot.wheel_inertia * (4.0 / r) / (robot.mass + 4.0 * robot.wheel_inertia / r**2) / r
+    )
     return mu * robot.mass * GRAVITY / 4.0 / per_torque
 
 
@@ -231,7 +250,9 @@ def test_a_straight_push_slides_only_above_the_traction_limit(fraction: float) -
     robot = RobotParams(friction=0.0)
     mu = 0.5
     torque = fraction * straight_push_limit(robot, mu)
-    states, sim = run_open_loop(np.tile(np.full(4, torque), (100, 1)), robot=robot, traction={"friction_coefficient": mu})
+    states, sim = run_open_loop(
+        np.tile(np.full(4, torque), (100, 1)), robot=robot, traction={"friction_coefficient": mu}
+    )
     info = sim.info(0)
     slip = np.abs(info["wheel_slip"])
     force = np.abs(info["traction_force"])
@@ -247,7 +268,9 @@ def test_a_straight_push_slides_only_above_the_traction_limit(fraction: float) -
         assert acceleration == pytest.approx(mu * GRAVITY / math.sqrt(2.0), rel=1e-5)
 
 
-@pytest.mark.parametrize("extra", [{}, {"dynamics": "newton_euler"}, {"traction": {"friction_coefficient": 0.4}}])
+@pytest.mark.parametrize(
+    "extra", [{}, {"dynamics": "newton_euler"}, {"traction": {"friction_coefficient": 0.4}}]
+)
 def test_a_mirrored_command_gives_the_mirrored_motion(extra: dict[str, object]) -> None:
     torques = random_torques(80, 12.0, seed=7)
     states, _ = run_open_loop(torques, **extra)
