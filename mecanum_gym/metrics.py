@@ -27,6 +27,9 @@ metric                   unit       definition
 ``peak_torque``          N m        ``max_k max_j |u_kj|``
 ``saturation_fraction``  1          fraction of the steps at the torque limit (see below)
 ``chattering``           N m        ``mean_k mean_j |u_kj - u_(k-1)j|`` over consecutive steps
+``mean_slip``            m/s        ``mean_k mean_j |s_kj|`` of the slip velocities ``info["wheel_slip"]``
+``sliding_fraction``     1          fraction of the steps with a wheel sliding, ``|s_kj| >``
+                                    :data:`SLIDING_SPEED`
 ``terminated``           1          1 if the episode ended early (error bound, non-finite state)
 ``duration``             s          time of the last record
 =======================  =========  =============================================================
@@ -66,6 +69,7 @@ __all__ = [
     "MAIN_METRICS",
     "METRICS",
     "RECORD_FIELDS",
+    "SLIDING_SPEED",
     "TIME_TOLERANCE",
     "EpisodeRecorder",
     "Metric",
@@ -88,7 +92,11 @@ RECORD_FIELDS: dict[str, tuple[int, ...]] = {key: field.shape for key, field in 
 """The ``info`` entries an :class:`EpisodeRecorder` keeps, with their shape per record (all of
 :data:`mecanum_gym.info.INFO_FIELDS`)."""
 
-_METRIC_INPUTS = ("time", "pose", "reference", "torque", "windowed_disturbance", "saturated")
+_METRIC_INPUTS = ("time", "pose", "reference", "torque", "windowed_disturbance", "saturated", "wheel_slip")
+
+SLIDING_SPEED = 0.05
+"""m/s: a wheel whose slip velocity exceeds it slides (2.5 slip scales of the default friction
+curve, where the floor gives 98.7 % of its grip)."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +125,8 @@ METRICS: dict[str, Metric] = {
     "peak_torque": Metric("N m", "largest absolute wheel torque"),
     "saturation_fraction": Metric("1", "fraction of steps with a clipped action"),
     "chattering": Metric("N m", "mean absolute torque change between steps"),
+    "mean_slip": Metric("m/s", "mean absolute slip velocity of the wheels"),
+    "sliding_fraction": Metric("1", "fraction of steps with a wheel sliding"),
     "terminated": Metric("1", "1 if the episode ended early"),
     "duration": Metric("s", "time of the last record", higher_is_worse=False),
 }
@@ -227,6 +237,7 @@ def _equal_length_metrics(
     dist_rmse, dist_max = _masked_rmse_max(error, in_window)
     settled_rmse, _ = _masked_rmse_max(error, time >= settle_time - TIME_TOLERANCE)
     saturated = arrays["saturated"][:, 1:]
+    slip = arrays["wheel_slip"][:, 1:]
     if torque_limit is not None:
         saturated = saturated | (np.max(np.abs(torque), axis=2) >= torque_limit * (1.0 - 1e-12))
     if torque.shape[1] >= 2:
@@ -245,6 +256,8 @@ def _equal_length_metrics(
         "peak_torque": np.max(np.abs(torque), axis=(1, 2)),
         "saturation_fraction": np.mean(saturated, axis=1, dtype=np.float64),
         "chattering": chattering,
+        "mean_slip": np.mean(np.abs(slip), axis=(1, 2)),
+        "sliding_fraction": np.mean(np.max(np.abs(slip), axis=2) > SLIDING_SPEED, axis=1, dtype=np.float64),
         "terminated": terminated.astype(np.float64),
         "duration": time[:, -1].astype(np.float64),
     }

@@ -22,14 +22,14 @@ name               what it is
 ``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
 ``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
 ``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
+``slippery``       ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
+                   coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
 ``randomized_s2r`` ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
                    episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
                    Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
                    512-4096 counts per revolution.
 ``paper_s2r``      ``paper`` with fixed mid-range effects, deterministic (for figures): delay and
                    latency of one period (10 ms), lag 30 ms, Coulomb 1.5 N m, 2048 counts.
-``slippery``       ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
-                   coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
 =================  =================================================================================
 
 The delays of the two ``_s2r`` presets are whole numbers of the default 10 ms control period (and
