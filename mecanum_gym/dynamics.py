@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from mecanum_gym.actuator import actuator_derivative
-from mecanum_gym.body_dynamics import ground_force_of_wheels, newton_euler_derivative, traction_derivative
+from mecanum_gym.body_dynamics import newton_euler_derivative, traction_derivative
 from mecanum_gym.layout import (
     DYNAMICS_NEWTON_EULER,
     DYNAMICS_PAPER,
@@ -27,6 +27,7 @@ from mecanum_gym.layout import (
     P_FRICTION,
     P_MINV,
     S_BODY_VELOCITY,
+    S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
     S_WHEEL_SPEED,
@@ -40,25 +41,32 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
 @_jit
+def _net_torque(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray, j: int) -> float:
+    """Wheel ``j``'s motor torque (``out[S_IMPULSE:]``) minus disturbance, with dry and viscous friction."""
+    net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
+    if u[U_DRY_FRICTION + j] != 0.0:
+        net += u[U_DRY_FRICTION + j]
+    return net - plant[P_FRICTION] * x[S_WHEEL_SPEED + j]
+
+
+@_jit
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
     ``M qddot + D qdot = tau - tau_d + tau_c``, ``pdot = Rot(phi) F qdot``, with ``tau`` the motor
     torques that :func:`~mecanum_gym.actuator.actuator_derivative` wrote to ``out[S_IMPULSE:]``,
     ``tau_d`` the disturbance and ``tau_c`` the dry friction torques of ``u``; ``t`` is not used
-    (the model is time-invariant). The body velocity's rate is ``F qddot``, the ground's forces
-    those of the wheels' balance.
+    (the model is time-invariant). It has no contact forces (``S_GROUND_IMPULSE`` stays 0) and
+    its body velocity is ``F qdot`` (:func:`paper_body_velocity`), not a state it integrates.
     """
     w = S_WHEEL_SPEED
-    friction = plant[P_FRICTION]
+    f0 = _net_torque(x, u, plant, out, 0)
+    f1 = _net_torque(x, u, plant, out, 1)
+    f2 = _net_torque(x, u, plant, out, 2)
+    f3 = _net_torque(x, u, plant, out, 3)
     for i in range(4):
-        acc = 0.0
-        for j in range(4):
-            net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
-            if u[U_DRY_FRICTION + j] != 0.0:
-                net += u[U_DRY_FRICTION + j]
-            acc += plant[P_MINV + 4 * i + j] * (net - friction * x[w + j])
-        out[w + i] = acc
+        m = P_MINV + 4 * i
+        out[w + i] = plant[m] * f0 + plant[m + 1] * f1 + plant[m + 2] * f2 + plant[m + 3] * f3
     f = P_FKIN
     vx = plant[f] * x[w] + plant[f + 1] * x[w + 1] + plant[f + 2] * x[w + 2] + plant[f + 3] * x[w + 3]
     vy = plant[f + 4] * x[w] + plant[f + 5] * x[w + 1] + plant[f + 6] * x[w + 2] + plant[f + 7] * x[w + 3]
@@ -67,12 +75,16 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
     out[S_X] = c * vx - s * vy
     out[S_Y] = s * vx + c * vy
     out[S_PHI] = om
+
+
+@_jit
+def paper_body_velocity(x: np.ndarray, plant: np.ndarray) -> None:
+    """``x[S_BODY_VELOCITY:] = F qdot``: the paper robot's body velocity, from its wheel speeds."""
     for r in range(3):
         acc = 0.0
         for j in range(4):
-            acc += plant[f + 4 * r + j] * out[w + j]
-        out[S_BODY_VELOCITY + r] = acc
-    ground_force_of_wheels(x, u, plant, out)
+            acc += plant[P_FKIN + 4 * r + j] * x[S_WHEEL_SPEED + j]
+        x[S_BODY_VELOCITY + r] = acc
 
 
 @_jit
@@ -85,6 +97,10 @@ def derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: n
     model = int(plant[P_DYNAMICS])
     if model == DYNAMICS_PAPER:
         paper_derivative(t, x, u, plant, out)
+        for r in range(3):
+            out[S_BODY_VELOCITY + r] = 0.0
+        for j in range(4):
+            out[S_GROUND_IMPULSE + j] = 0.0
     elif model == DYNAMICS_NEWTON_EULER:
         newton_euler_derivative(t, x, u, plant, out)
     elif model == DYNAMICS_TRACTION:

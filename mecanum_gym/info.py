@@ -61,7 +61,10 @@ INFO_FIELDS: dict[str, InfoField] = {
         "slip velocity along each roller axis, (R / sqrt2) (J v - qdot); 0 on rollers that never slip",
     ),
     "traction_force": InfoField(
-        (4,), np.float64, "N", "mean force of the floor along each roller axis over the last step"
+        (4,),
+        np.float64,
+        "N",
+        "mean force of the floor along each roller axis over the last step (0 under the paper's model)",
     ),
 }
 """Every key of ``info`` (but ``termination_reason``), in order."""
