@@ -16,13 +16,18 @@ import math
 import numpy as np
 
 from mecanum_gym.actuator import actuator_derivative
+from mecanum_gym.body_dynamics import newton_euler_derivative, traction_derivative
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
+    DYNAMICS_NEWTON_EULER,
     DYNAMICS_PAPER,
+    DYNAMICS_TRACTION,
     P_DYNAMICS,
     P_FKIN,
     P_FRICTION,
     P_MINV,
+    S_BODY_VELOCITY,
+    S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
     S_WHEEL_SPEED,
@@ -51,7 +56,8 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
     ``M qddot + D qdot = tau - tau_d + tau_c``, ``pdot = Rot(phi) F qdot``, with ``tau`` the motor
     torques that :func:`~mecanum_gym.actuator.actuator_derivative` wrote to ``out[S_IMPULSE:]``,
     ``tau_d`` the disturbance and ``tau_c`` the dry friction torques of ``u``; ``t`` is not used
-    (the model is time-invariant).
+    (the model is time-invariant). It has no contact forces (``S_GROUND_IMPULSE`` stays 0) and
+    its body velocity is ``F qdot`` (:func:`paper_body_velocity`), not a state it integrates.
     """
     w = S_WHEEL_SPEED
     f0 = _net_torque(x, u, plant, out, 0)
@@ -72,6 +78,16 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
 
 
 @_jit
+def paper_body_velocity(x: np.ndarray, plant: np.ndarray) -> None:
+    """``x[S_BODY_VELOCITY:] = F qdot``: the paper robot's body velocity, from its wheel speeds."""
+    for r in range(3):
+        acc = 0.0
+        for j in range(4):
+            acc += plant[P_FKIN + 4 * r + j] * x[S_WHEEL_SPEED + j]
+        x[S_BODY_VELOCITY + r] = acc
+
+
+@_jit
 def derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = dx/dt``: the actuator's part, then the dynamics model the plant row names.
 
@@ -81,5 +97,13 @@ def derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: n
     model = int(plant[P_DYNAMICS])
     if model == DYNAMICS_PAPER:
         paper_derivative(t, x, u, plant, out)
+        for r in range(3):
+            out[S_BODY_VELOCITY + r] = 0.0
+        for j in range(4):
+            out[S_GROUND_IMPULSE + j] = 0.0
+    elif model == DYNAMICS_NEWTON_EULER:
+        newton_euler_derivative(t, x, u, plant, out)
+    elif model == DYNAMICS_TRACTION:
+        traction_derivative(t, x, u, plant, out)
     else:
         raise ValueError("unknown dynamics model in a plant row")

@@ -53,5 +53,18 @@ INFO_FIELDS: dict[str, InfoField] = {
         "the same of the deterministic (windowed) disturbance terms, white noise left out",
     ),
     "saturated": InfoField((), np.bool_, "", "some wheel's commanded torque was at the limit, |a| >= 1"),
+    "body_velocity": InfoField((3,), np.float64, "m/s, m/s, rad/s", "true body-frame velocity (vx, vy, w)"),
+    "wheel_slip": InfoField(
+        (4,),
+        np.float64,
+        "m/s",
+        "slip velocity along each roller axis, (R / sqrt2) (J v - qdot); 0 on rollers that never slip",
+    ),
+    "traction_force": InfoField(
+        (4,),
+        np.float64,
+        "N",
+        "mean force of the floor along each roller axis over the last step (0 under the paper's model)",
+    ),
 }
 """Every key of ``info`` (but ``termination_reason``), in order."""

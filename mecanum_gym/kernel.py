@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from mecanum_gym.actuator import delayed_command
+from mecanum_gym.body_dynamics import slip_velocity
 from mecanum_gym.integrator import WORK_COLS, WORK_ROWS, integrate_control_period
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
@@ -28,12 +29,14 @@ from mecanum_gym.layout import (
     CFG_NOISE_WHEEL,
     CFG_POSITION_SCALE,
     CFG_RATE_WEIGHT,
+    CFG_SLIP_TOLERANCE,
     CFG_SUBSTEPS,
     CFG_TORQUE_LIMIT,
     M_POSE,
     M_WHEEL_SPEED,
     P_NO_LOAD_SPEED,
     P_TIME_CONSTANT,
+    S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
     S_X,
@@ -76,6 +79,9 @@ class Batch(NamedTuple):
     :param history: ``(N, H + 1, MEASUREMENT_SIZE)`` float64, the last measurements (``H``: the
         longest latency; layout ``M_*``).
     :param encoder_count: ``(N, 4)`` float64, the encoders' counts at the last step.
+    :param wheel_slip: ``(N, 4)`` float64, the slip velocity along each roller axis, m/s.
+    :param traction_force: ``(N, 4)`` float64, the mean force of the ground along each roller axis
+        over the last step, N.
     """
 
     config: np.ndarray
@@ -97,6 +103,8 @@ class Batch(NamedTuple):
     delay_line: np.ndarray
     history: np.ndarray
     encoder_count: np.ndarray
+    wheel_slip: np.ndarray
+    traction_force: np.ndarray
 
 
 @_jit
@@ -246,6 +254,7 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
             noise,
             batch.mean_dist[i],
             batch.mean_windowed[i],
+            config[CFG_SLIP_TOLERANCE],
             work,
         )
         finite = True
@@ -265,6 +274,8 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
         for j in range(4):
             torque[j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
             command[j] = u[j]
+            batch.traction_force[i, j] = s[S_GROUND_IMPULSE + j] / dt
+        slip_velocity(s, plant, batch.wheel_slip[i])
         batch.saturated[i] = sat
         measure(s, step + 1, plant, dt, batch.encoder_count[i], history)
         err = observe(s, step + 1, batch.traj[i], key, config, plant, history, obs, ref_pose, ref)

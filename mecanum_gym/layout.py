@@ -14,6 +14,10 @@ name               size   what
 ``S_MOTOR_TORQUE`` 4      the lagged motor torques ``u`` (N m; used with a ``time_constant``)
 ``S_WHEEL_ANGLE``  4      wheel angles ``q`` since the reset (rad; read by the encoders)
 ``S_IMPULSE``      4      ``integral u_wheel dt`` since the start of the control period (N m s)
+``S_BODY_VELOCITY`` 3     body-frame velocity ``v = (vx, vy, w)`` (m/s, m/s, rad/s); ``F qdot``
+                          under the paper's dynamics
+``S_GROUND_IMPULSE`` 4    ``integral f dt`` since the start of the control period of the ground's
+                          force along each roller axis (N s)
 =================  =====  =====================================================================
 
 The entries from ``S_EFFECTS`` on belong to the real-robot effects; the integrator advances them
@@ -41,6 +45,16 @@ name               size   what
 ``P_DELAY_STEPS``  1      actuation delay (control periods)
 ``P_LATENCY_STEPS`` 1     measurement latency (control periods)
 ``P_ENCODER_COUNTS`` 1    counts per wheel revolution (0: exact wheel speeds)
+``P_MASS``         1      true mass ``m`` (kg)
+``P_YAW_INERTIA``  1      true yaw inertia ``I_z`` (kg m^2)
+``P_WHEEL_INERTIA`` 1     wheel inertia ``I_w`` (kg m^2)
+``P_RADIUS``       1      wheel radius ``R`` (m)
+``P_LEVER``        1      ``k = L + W`` (m)
+``P_MU``           1      friction coefficient of the rollers on the floor
+``P_SLIP_SCALE``   1      slip velocity scale ``s_0`` of the friction curve (m/s)
+``P_LOADS``        4      normal loads of the wheels (N)
+``P_RIGID_INV``    9      ``(M_b + I_w J^T J)^-1``, row-major
+``P_CONTACT_GAIN`` 16     ``K0 = (R^2 / 2) (J M_b^-1 J^T + I / I_w)``, row-major (1/kg)
 =================  =====  =====================================================================
 
 A measurement (what the sensors read at one control step, before their noise) has
@@ -59,7 +73,9 @@ S_EFFECTS = 7
 S_MOTOR_TORQUE = 7
 S_WHEEL_ANGLE = 11
 S_IMPULSE = 15
-STATE_SIZE = 19
+S_BODY_VELOCITY = 19
+S_GROUND_IMPULSE = 22
+STATE_SIZE = 26
 
 # Inputs of a derivative function.
 U_TORQUE = 0
@@ -80,10 +96,24 @@ P_COULOMB = 49
 P_DELAY_STEPS = 50
 P_LATENCY_STEPS = 51
 P_ENCODER_COUNTS = 52
-PLANT_COLS = 53
+P_MASS = 53
+P_YAW_INERTIA = 54
+P_WHEEL_INERTIA = 55
+P_RADIUS = 56
+P_LEVER = 57
+P_MU = 58
+P_SLIP_SCALE = 59
+P_LOADS = 60
+P_RIGID_INV = 64
+P_CONTACT_GAIN = 73
+PLANT_COLS = 89
 
 #: Dynamics models (``P_DYNAMICS``): the paper's Lagrangian wheel dynamics, eqs. (5)-(11).
 DYNAMICS_PAPER = 0
+#: The rigid body on rollers that never slip (:mod:`mecanum_gym.body_dynamics`).
+DYNAMICS_NEWTON_EULER = 1
+#: The body and four wheels on traction-limited rollers (:mod:`mecanum_gym.body_dynamics`).
+DYNAMICS_TRACTION = 2
 
 # A measurement.
 M_POSE = 0
@@ -121,7 +151,8 @@ CFG_RATE_WEIGHT = 7
 CFG_NOISE_POSITION = 8
 CFG_NOISE_HEADING = 9
 CFG_NOISE_WHEEL = 10
-CFG_SIZE = 11
+CFG_SLIP_TOLERANCE = 11
+CFG_SIZE = 12
 
 # Status codes written by the step.
 STATUS_OK = 0

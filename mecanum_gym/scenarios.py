@@ -22,6 +22,8 @@ name               what it is
 ``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
 ``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
 ``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
+``slippery``       ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
+                   coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
 ``randomized_s2r`` ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
                    episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
                    Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
@@ -54,10 +56,22 @@ from mecanum_gym.disturbances import Disturbance, encode_disturbances, make_dist
 from mecanum_gym.plant import Actuator, Sensors, make_actuator, make_sensors
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.specs import check_fields, check_real, check_value, to_spec
+from mecanum_gym.traction import Traction, make_traction
 from mecanum_gym.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty, make_uncertainty
 
-__all__ = ["PRESETS", "EpisodeDraw", "Scenario", "SensorNoise", "make_scenario", "reset_options"]
+__all__ = [
+    "PRESETS",
+    "RIGID_DYNAMICS",
+    "EpisodeDraw",
+    "Scenario",
+    "SensorNoise",
+    "make_scenario",
+    "reset_options",
+]
+
+#: The rigid body models a scenario's ``dynamics`` may name.
+RIGID_DYNAMICS = ("paper", "newton_euler")
 
 
 def reset_options(options: Any) -> dict[str, Any]:
@@ -104,6 +118,8 @@ class EpisodeDraw:
     :param noise_key: key of the counter-based generator of in-episode noise.
     :param actuator: the actuator of the episode (fixed values).
     :param sensors: the sensors of the episode (fixed values).
+    :param traction: ``(mu, s_0, normal loads)`` of the contact, ``None`` for rollers that never
+        slip.
     """
 
     robot: RobotParams
@@ -113,6 +129,7 @@ class EpisodeDraw:
     noise_key: int
     actuator: Actuator = field(default_factory=Actuator)
     sensors: Sensors = field(default_factory=Sensors)
+    traction: tuple[float, float, NDArray[np.float64]] | None = None
 
 
 def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
@@ -143,6 +160,13 @@ class Scenario:
     :param initial_offset: initial pose minus the reference pose at ``t = 0``.
     :param initial_offset_range: half-widths of a uniform random addition to ``initial_offset``.
     :param description: one line for tables and plots.
+    :param dynamics: the rigid body model: ``"paper"`` (the paper's ``M qddot + D qdot = u -
+        tau_d`` in the wheel speeds, the reproduction) or ``"newton_euler"`` (the rigid body on
+        rollers that never slip, with the velocity-product terms; see
+        :mod:`mecanum_gym.body_dynamics`). Ignored when ``traction`` is set.
+    :param traction: the floor's grip on the rollers (:class:`~mecanum_gym.traction.Traction` or a
+        mapping of its fields); ``None``: rollers that never slip. With it the body is the slip
+        model, whose limit of infinite grip is ``newton_euler``.
     """
 
     name: str = "custom"
@@ -158,8 +182,13 @@ class Scenario:
     initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
     initial_offset_range: tuple[float, float, float] = (0.0, 0.0, 0.0)
     description: str = ""
+    dynamics: str = "paper"
+    traction: Traction | None = None
 
     def __post_init__(self) -> None:
+        if self.dynamics not in RIGID_DYNAMICS:
+            raise ValueError(f"dynamics must be one of {list(RIGID_DYNAMICS)}, got {self.dynamics!r}")
+        object.__setattr__(self, "traction", make_traction(self.traction))
         object.__setattr__(self, "trajectory", make_trajectory(self.trajectory))
         object.__setattr__(self, "disturbances", make_disturbances(self.disturbances))
         object.__setattr__(self, "uncertainty", make_uncertainty(self.uncertainty))
@@ -176,6 +205,13 @@ class Scenario:
             raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
         object.__setattr__(self, "sensor_noise", noise)
         object.__setattr__(self, "actuator", make_actuator(self.actuator))
+        if self.traction is not None:
+            self.traction.check(robot)
+        if self.body_model != "paper" and self.actuator.coulomb_friction != 0.0:
+            raise ValueError(
+                "actuator.coulomb_friction is only modelled with the paper's dynamics, "
+                f"not with {self.body_model}"
+            )
         object.__setattr__(self, "sensors", make_sensors(self.sensors))
         for name in ("torque_limit", "duration"):
             value = check_value(getattr(self, name), name, allow_range=False)
@@ -189,6 +225,11 @@ class Scenario:
             _vector3(self.initial_offset_range, "initial_offset_range", nonnegative=True),
         )
 
+    @property
+    def body_model(self) -> str:
+        """The model integrated: ``"traction"`` when the scenario has one, else ``dynamics``."""
+        return "traction" if self.traction is not None else self.dynamics
+
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced; values may be plain data.
 
@@ -200,7 +241,7 @@ class Scenario:
         """Draw one episode.
 
         The order of the draws is fixed: true robot, trajectory, disturbances, initial offset,
-        noise key, actuator, sensors (a fixed value draws nothing).
+        noise key, actuator, sensors, traction (a fixed value draws nothing).
 
         :param rng: the env's ``np_random``.
         :param options: ``reset`` options: ``initial_pose`` (x, y, phi) replaces the drawn start;
@@ -228,8 +269,9 @@ class Scenario:
             if not isinstance(options["robot"], Mapping):
                 raise ValueError("options['robot'] must be a mapping of parameter values")
             robot = robot.replace(**options["robot"])
+        traction = None if self.traction is None else self.traction.draw(robot, rng)
         return EpisodeDraw(
-            robot, trajectory, disturbances, pose.astype(np.float64), noise_key, actuator, sensors
+            robot, trajectory, disturbances, pose.astype(np.float64), noise_key, actuator, sensors, traction
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -248,6 +290,8 @@ class Scenario:
             "initial_offset": list(self.initial_offset),
             "initial_offset_range": list(self.initial_offset_range),
             "description": self.description,
+            "dynamics": self.dynamics,
+            "traction": None if self.traction is None else self.traction.to_dict(),
         }
 
 
@@ -333,6 +377,11 @@ PRESETS: dict[str, Scenario] = {
         initial_offset=(0.0, 0.0, 0.0),
         initial_offset_range=_START_SPREAD,
         description="square path with sharp corners, paper disturbance of amplitude 1-3 N m",
+    ),
+    "slippery": _paper(
+        name="slippery",
+        traction=Traction(friction_coefficient=(0.3, 0.5)),
+        description="paper on a slippery floor: rollers with a friction coefficient drawn in 0.3-0.5",
     ),
 }
 

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym import kernel, layout
+from mecanum_gym.body_dynamics import encode_body
 from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.plant import Actuator, encode_plant, friction_rate, lag_rate, line_rate, whole_periods
@@ -44,6 +45,13 @@ MIN_CONTROL_PERIOD = 1e-5
 #: below float64 round-off: more substeps only cost time.
 MIN_PHYSICS_STEP = 1e-6
 
+#: The kernel's code (``P_DYNAMICS``) of each body model (:attr:`Scenario.body_model`).
+BODY_MODELS = {
+    "paper": layout.DYNAMICS_PAPER,
+    "newton_euler": layout.DYNAMICS_NEWTON_EULER,
+    "traction": layout.DYNAMICS_TRACTION,
+}
+
 #: ``info["termination_reason"]`` for each terminating kernel status.
 TERMINATION_REASONS = {
     layout.STATUS_ERROR_BOUND: "error_bound",
@@ -65,11 +73,17 @@ class SimulationConfig:
         ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
         14 1/s, far inside RK4's stability region at 10 ms. At most as many as keep the physics
         step ``control_period / physics_substeps`` at or above :data:`MIN_PHYSICS_STEP` (1e-6 s).
+        With ``traction`` it is the number of pieces each control period is cut into before ROS2
+        chooses its own steps.
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
+    :param slip_tolerance: local error tolerance of the slip model's adaptive ROS2 steps (each
+        keeps its error estimate below ``slip_tolerance (1 + |x_i|)`` in RMS over the state, SI
+        units); unused by the rigid models. ``python -m benchmarks.traction_integrator`` measures
+        the accuracy and cost it gives.
     """
 
     control_period: float = 0.01
@@ -79,6 +93,7 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
+    slip_tolerance: float = 1e-5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -89,7 +104,8 @@ class SimulationConfig:
         object.__setattr__(self, "physics_substeps", int(self.physics_substeps))
         if self.physics_substeps < 1:
             raise ValueError(f"physics_substeps must be >= 1, got {self.physics_substeps}")
-        for name in ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale"):
+        positive = ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale")
+        for name in (*positive, "slip_tolerance"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("reward_effort_weight", "reward_rate_weight"):
@@ -165,6 +181,7 @@ class BatchSimulator:
         config_row[layout.CFG_NOISE_POSITION] = scenario.sensor_noise.position
         config_row[layout.CFG_NOISE_HEADING] = scenario.sensor_noise.heading
         config_row[layout.CFG_NOISE_WHEEL] = scenario.sensor_noise.wheel_speed
+        config_row[layout.CFG_SLIP_TOLERANCE] = config.slip_tolerance
         k = max(1, len(scenario.disturbances))
         self.batch = kernel.Batch(
             config=config_row,
@@ -186,6 +203,8 @@ class BatchSimulator:
             delay_line=np.zeros((n, max_delay + 1, 4)),
             history=np.zeros((n, max_latency + 1, layout.MEASUREMENT_SIZE)),
             encoder_count=np.zeros((n, 4)),
+            wheel_slip=np.zeros((n, 4)),
+            traction_force=np.zeros((n, 4)),
         )
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
@@ -206,7 +225,12 @@ class BatchSimulator:
         return self.batch.reward
 
     def _check_stable(self, robot: RobotParams, actuator: Actuator) -> None:
-        """Refuse a physics step outside RK4's stability region for the fastest decay of the plant."""
+        """Refuse a physics step outside RK4's stability region for the fastest decay of the plant.
+
+        The slip model is exempt: its adaptive ROS2 steps keep their own error, and so stability.
+        """
+        if self.scenario.body_model == "traction":
+            return
         h = self.config.physics_step
         rates = {
             "the fastest wheel mode decays": friction_rate(robot),
@@ -248,6 +272,8 @@ class BatchSimulator:
                 self.scenario.torque_limit,
                 self.config.control_period,
             )
+            b.plant[i, layout.P_DYNAMICS] = BODY_MODELS[self.scenario.body_model]
+            encode_body(draw.robot, b.plant[i], *(draw.traction or ()))
             b.traj[i] = draw.trajectory
             b.dist[i] = draw.disturbances
             b.keys[i] = np.uint64(draw.noise_key)
@@ -260,6 +286,8 @@ class BatchSimulator:
             b.saturated[i] = False
             b.delay_line[i] = 0.0
             b.encoder_count[i] = 0.0
+            b.wheel_slip[i] = 0.0
+            b.traction_force[i] = 0.0
         kernel.reset_rows(np.asarray(rows, dtype=np.int64), b)
 
     def step(self, action: NDArray[np.floating], active: NDArray[np.bool_] | None = None) -> None:
@@ -307,6 +335,9 @@ class BatchSimulator:
             "disturbance": b.mean_dist,
             "windowed_disturbance": b.mean_windowed,
             "saturated": b.saturated,
+            "body_velocity": b.state[:, layout.S_BODY_VELOCITY : layout.S_BODY_VELOCITY + 3],
+            "wheel_slip": b.wheel_slip,
+            "traction_force": b.traction_force,
         }
         return {key: values[key] for key in INFO_FIELDS}
 
