@@ -170,3 +170,13 @@ def test_the_pareto_figure_has_every_policy_and_the_front(tmp_path: Path) -> Non
     assert points["nnasmc outer_kp=4"] == points["nnasmc"]  # 4 is the default outer-loop gain
     assert points["nnasmc outer_kp=2"] != points["nnasmc outer_kp=8"]
     assert pareto_main(["--scenario", "moon", "--out", str(out)]) == 2
+
+
+def test_a_failed_trial_is_reported_by_the_line_that_names_its_exception() -> None:
+    from train.ray_cluster import trial_error
+
+    wrapped = RuntimeError(
+        "ray::ImplicitFunc.train() (pid=1)\nTraceback:\n  File x\nValueError: action has NaN entries"
+    )
+    assert trial_error(wrapped) == "ValueError: action has NaN entries"
+    assert trial_error(RuntimeError("")) == "RuntimeError"

@@ -9,10 +9,11 @@ Client, or ``auto`` on a node of the cluster) points a command at it.
 
 from __future__ import annotations
 
+import re
 import socket
 from typing import Any
 
-__all__ = ["check_address", "start_ray"]
+__all__ = ["check_address", "start_ray", "trial_error"]
 
 #: s to wait for the cluster's head to accept a connection.
 CONNECT_TIMEOUT = 5.0
@@ -58,3 +59,10 @@ def start_ray(address: str | None, num_cpus: int | None = None) -> None:
     else:
         kwargs["address"] = address
     ray.init(**kwargs)
+
+
+def trial_error(error: BaseException) -> str:
+    """The line of a failed trial's error that names the exception (Ray wraps the worker's traceback)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    named = [line for line in lines if re.match(r"^[\w.]+(Error|Exception)\b", line)]
+    return (named or lines or [type(error).__name__])[-1]

@@ -43,7 +43,7 @@ from mecanum_gym.evaluation import evaluate
 from mecanum_gym.metrics import MAIN_METRICS, METRICS
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.specs import check_fields
-from train.ray_cluster import check_address, start_ray
+from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons
 from train.train import TrainConfig, train
 
@@ -331,7 +331,7 @@ def run_sweep(
         if result.config is None:  # a trial that had not started
             continue
         metrics = {k: v for k, v in (result.metrics or {}).items() if k.split("/")[0] in MODELS}
-        error = "" if result.error is None else _error_line(result.error)
+        error = "" if result.error is None else trial_error(result.error)
         status = "error" if error else ("done" if metrics else "unfinished")
         reported[result.config["config"], result.config["seed"]] = {
             "status": status,
@@ -359,13 +359,6 @@ def run_sweep(
             f"the sweep stopped before its end (partial results in {out}); continue with --resume"
         )
     return comparisons
-
-
-def _error_line(error: BaseException) -> str:
-    """The last line of a trial's error that names an exception (Ray wraps the worker's traceback)."""
-    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
-    named = [line for line in lines if re.match(r"^[\w.]+(Error|Exception)\b", line)]
-    return (named or lines or [type(error).__name__])[-1]
 
 
 def _comparisons(sweep: SweepConfig, trials: list[dict[str, Any]]) -> list[RunComparison]:

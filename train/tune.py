@@ -45,7 +45,7 @@ from typing import Any
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
-from train.ray_cluster import check_address, start_ray
+from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
 __all__ = [
@@ -343,7 +343,7 @@ def run_study(
     grid = tuner.fit()
     rows = []
     for result in grid:
-        error = "" if result.error is None else str(result.error).splitlines()[0]
+        error = "" if result.error is None else trial_error(result.error)
         if error or "objective" in (result.metrics or {}):
             rows.append({"error": error, **(result.config or {}), **(result.metrics or {})})
     if len(rows) < trials:
