@@ -124,17 +124,19 @@ def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
 
 
 def timed_training(config: TrainConfig) -> dict[str, float]:
-    """Train ``config`` into a temporary directory; wall seconds in total and per phase."""
+    """Train ``config`` into a temporary directory; wall seconds in total and per phase, and the
+    CPU seconds of the process (``cpu``), which another job on the machine inflates less.
+    """
     torch.set_num_threads(1)
     with (
         tempfile.TemporaryDirectory() as out,
         phase_clock(config.algorithm) as seconds,
         contextlib.redirect_stdout(io.StringIO()),  # SB3's training log
     ):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         training.train(config, Path(out) / "run", progress_bar=False)
-        total = time.perf_counter() - start
-    return {"total": total, **seconds, "other": total - sum(seconds.values())}
+        total, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return {"total": total, **seconds, "other": total - sum(seconds.values()), "cpu": cpu}
 
 
 def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
@@ -157,18 +159,24 @@ def residual_training(
     pair ``(a, b)`` of ``ratios``; ``target = (text, x)`` checks the first pair against ``x``.
     """
     config = load_config(CONFIGS / f"{name}.yaml")
-    rates = {}
+    rates, cpu_rates = {}, {}
     for label, changes in runs.items():
         run = with_changes(config, **changes)
         seconds = timed_training(run)
         rates[label] = run.timesteps / seconds["total"]
+        cpu_rates[label] = run.timesteps / seconds["cpu"]
         parts = ", ".join(
             f"{phase} {seconds[phase]:.1f} s" for phase in ("rollouts", "updates", "evaluations", "other")
         )
-        report.line(f"{name}: {label}", f"{rates[label]:.0f} env-steps/s")
+        report.line(
+            f"{name}: {label}", f"{rates[label]:.0f} env-steps/s ({cpu_rates[label]:.0f} per CPU second)"
+        )
         report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} s: {parts}")
     for a, b in ratios:
-        report.line(f"{name}: ratio {a} / {b}", f"{rates[a] / rates[b]:.2f}x")
+        report.line(
+            f"{name}: ratio {a} / {b}",
+            f"{rates[a] / rates[b]:.2f}x (per CPU second: {cpu_rates[a] / cpu_rates[b]:.2f}x)",
+        )
     if target is not None:
         a, b = ratios[0]
         ratio = rates[a] / rates[b]
