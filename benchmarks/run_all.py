@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.run_all            # the full set (about 5 minutes on 2 cores)
+    python -m benchmarks.run_all            # the full set (5 minutes on 2 cores, and residual trainings)
     python -m benchmarks.run_all --quick    # fewer sizes and repetitions (a minute or two)
     python -m benchmarks.run_all --only vector memory
 
