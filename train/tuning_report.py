@@ -19,14 +19,9 @@ import sys
 from pathlib import Path
 
 from mecanum_gym.scenarios import PRESETS
-from train.evaluate import (
-    Results,
-    evaluate_all,
-    parse_seeds,
-    resolve_policy,
-    write_episodes_csv,
-    write_summary_json,
-)
+from train.evaluate import parse_seeds
+from train.policies import evaluate_all, resolve_policy
+from train.reporting import Results, write_episodes_csv, write_summary_json
 from train.tuned import best_of_family
 
 __all__ = ["main", "report_table"]
