@@ -90,7 +90,7 @@ def test_bad_options_files_are_refused_with_the_problem(tmp_path: Path, tuned_di
     unknown = tmp_path / "unknown.yaml"
     unknown.write_text(yaml.safe_dump({"gaim": 1.0}))
     factory = resolve_policy(f"pid:{unknown}").factory
-    with pytest.raises(ValueError, match=r"unknown option.*gaim"):
+    with pytest.raises(ValueError, match=r"unknown pid option.*gaim"):
         evaluate(factory, "paper", [0], SHORT)
     with pytest.raises(ValueError, match="no tuned options of smc"):
         evaluate(resolve_policy("smc:tuned").factory, "paper", [0], SHORT)
