@@ -19,6 +19,7 @@ import numpy as np
 from mecanum_gym.actuator import actuator_derivative
 from mecanum_gym.layout import (
     DYNAMICS_PAPER,
+    P_COULOMB,
     P_DYNAMICS,
     P_FKIN,
     P_FRICTION,
@@ -36,15 +37,6 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
 @_jit
-def _net_torque(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray, j: int) -> float:
-    """Wheel ``j``'s motor torque (``out[S_IMPULSE:]``) minus disturbance, with dry and viscous friction."""
-    net = out[S_IMPULSE + j] - u[U_DISTURBANCE + j]
-    if u[U_DRY_FRICTION + j] != 0.0:
-        net += u[U_DRY_FRICTION + j]
-    return net - plant[P_FRICTION] * x[S_WHEEL_SPEED + j]
-
-
-@_jit
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
@@ -54,10 +46,17 @@ def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, 
     (the model is time-invariant).
     """
     w = S_WHEEL_SPEED
-    f0 = _net_torque(x, u, plant, out, 0)
-    f1 = _net_torque(x, u, plant, out, 1)
-    f2 = _net_torque(x, u, plant, out, 2)
-    f3 = _net_torque(x, u, plant, out, 3)
+    friction = plant[P_FRICTION]
+    f0 = out[S_IMPULSE] - u[U_DISTURBANCE] - friction * x[w]
+    f1 = out[S_IMPULSE + 1] - u[U_DISTURBANCE + 1] - friction * x[w + 1]
+    f2 = out[S_IMPULSE + 2] - u[U_DISTURBANCE + 2] - friction * x[w + 2]
+    f3 = out[S_IMPULSE + 3] - u[U_DISTURBANCE + 3] - friction * x[w + 3]
+    if plant[P_COULOMB] > 0.0:  # the dry friction's torques, held over the step
+        d = U_DRY_FRICTION
+        f0 = out[S_IMPULSE] - u[U_DISTURBANCE] + u[d] - friction * x[w]
+        f1 = out[S_IMPULSE + 1] - u[U_DISTURBANCE + 1] + u[d + 1] - friction * x[w + 1]
+        f2 = out[S_IMPULSE + 2] - u[U_DISTURBANCE + 2] + u[d + 2] - friction * x[w + 2]
+        f3 = out[S_IMPULSE + 3] - u[U_DISTURBANCE + 3] + u[d + 3] - friction * x[w + 3]
     for i in range(4):
         m = P_MINV + 4 * i
         out[w + i] = plant[m] * f0 + plant[m + 1] * f1 + plant[m + 2] * f2 + plant[m + 3] * f3
