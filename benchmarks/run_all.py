@@ -27,7 +27,7 @@ import numpy as np
 import stable_baselines3 as sb3
 import torch
 
-from benchmarks import env_throughput, evaluation_speed, memory, sb3_throughput, startup
+from benchmarks import env_throughput, evaluation_speed, memory, sb3_throughput, startup, traction
 from benchmarks.timing import Report
 
 
@@ -98,6 +98,7 @@ TARGETS = (
     "native vector env at N = 16384 >= 2M env-steps/s",
     "native vs sync at N = 16384 >= 20x",
     "randomized_s2r vs randomized at N = 16384 >= 0.6x",
+    "slippery at N = 16384 >= 0.5M env-steps/s",
     "evaluation of 3 controllers x 100 seeds <= 10 s end to end",
 )
 
@@ -125,6 +126,7 @@ def main(argv: list[str] | None = None) -> None:
             r, s.native_sizes, s.sync_sizes, s.repeats, s.seconds
         ),
         "effects": lambda r, s: env_throughput.effects_vs_rigid(r, 16384, s.repeats, s.seconds),
+        "traction": lambda r, s: traction.traction(r, 16384, s.repeats, s.seconds),
         "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
         "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
@@ -135,6 +137,7 @@ def main(argv: list[str] | None = None) -> None:
         "single": "Single env (gym.make), fixed action, reset on done",
         "vector": "Vector envs, pre-drawn random actions",
         "effects": "Real-robot effects (randomized_s2r) against the rigid plant (randomized)",
+        "traction": "Slip model: adaptive ROS2 against its tolerance, slippery against paper",
         "numba": "Numba's part: the same loops without the JIT",
         "startup": "Start-up",
         "memory": "Memory (peak RSS, one process per N)",

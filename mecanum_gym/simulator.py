@@ -73,7 +73,7 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
-    slip_tolerance: float = 1e-5
+    slip_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
         for f in fields(self):
