@@ -144,21 +144,29 @@ def vector_env(
             )
 
 
-def effects_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
-    """The native vector env on ``randomized_s2r`` (every real-robot effect on) against ``randomized``."""
-    rigid, effects = interleaved(
-        [
-            VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name).rate
-            for name in ("randomized", "randomized_s2r")
-        ],
+def compare_scenarios(
+    report: Report, num_envs: int, repeats: int, seconds: float, rigid: str, other: str, what: str
+) -> tuple[Sample, Sample, Sample]:
+    """The native vector env on preset ``other`` against preset ``rigid``, interleaved; prints both.
+
+    :return: the two rates and their ratios ``other / rigid`` per repetition pair.
+    """
+    base, changed = interleaved(
+        [VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name).rate for name in (rigid, other)],
         repeats,
     )
-    ratios = Sample(tuple(e / r for e, r in zip(effects.values, rigid.values, strict=True)))
-    report.line(f"native vector env, N = {num_envs}, randomized (rigid)", rigid.format(" env-steps/s"))
-    report.line(
-        f"native vector env, N = {num_envs}, randomized_s2r (effects)", effects.format(" env-steps/s")
+    ratios = Sample(tuple(c / b for c, b in zip(changed.values, base.values, strict=True)))
+    report.line(f"native vector env, N = {num_envs}, {rigid} (rigid)", base.format(" env-steps/s"))
+    report.line(f"native vector env, N = {num_envs}, {other} ({what})", changed.format(" env-steps/s"))
+    report.line(f"ratio {other} / {rigid} (per rep pair)", ratios.format("x", prefixes=False))
+    return base, changed, ratios
+
+
+def effects_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
+    """The native vector env on ``randomized_s2r`` (every real-robot effect on) against ``randomized``."""
+    _, _, ratios = compare_scenarios(
+        report, num_envs, repeats, seconds, "randomized", "randomized_s2r", "effects"
     )
-    report.line("ratio effects / rigid (per rep pair)", ratios.format("x", prefixes=False))
     report.check(
         f"randomized_s2r vs randomized at N = {num_envs} >= 0.6x",
         f"{ratios.median:.2f}x",

@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from benchmarks.env_throughput import VectorLoop
-from benchmarks.timing import Report, Sample, interleaved
+from benchmarks.env_throughput import compare_scenarios
+from benchmarks.timing import Report
 from mecanum_gym import layout
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
@@ -64,17 +64,7 @@ def integrator_accuracy(report: Report, steps: int = 200) -> None:
 
 def traction_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
     """The native vector env on ``slippery`` against ``paper`` (pre-drawn random actions)."""
-    rigid, slip = interleaved(
-        [
-            VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name).rate
-            for name in ("paper", "slippery")
-        ],
-        repeats,
-    )
-    ratios = Sample(tuple(s / r for s, r in zip(slip.values, rigid.values, strict=True)))
-    report.line(f"native vector env, N = {num_envs}, paper (rigid)", rigid.format(" env-steps/s"))
-    report.line(f"native vector env, N = {num_envs}, slippery (slip model)", slip.format(" env-steps/s"))
-    report.line("ratio slippery / paper (per rep pair)", ratios.format("x", prefixes=False))
+    _, slip, _ = compare_scenarios(report, num_envs, repeats, seconds, "paper", "slippery", "slip model")
     report.check(
         f"slippery at N = {num_envs} >= 0.5M env-steps/s", f"{slip.median / 1e6:.2f}M/s", slip.median >= 5e5
     )
