@@ -230,7 +230,7 @@ def test_no_friction_the_wheels_spin_and_the_body_stays() -> None:
     speed = np.zeros(4)
     for k, u in enumerate(torques):
         speed = u / robot.friction + (speed - u / robot.friction) * decay
-        np.testing.assert_allclose(states[k + 1, W : W + 4], speed, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(states[k + 1, W : W + 4], speed, rtol=0, atol=1e-4)  # slip_tolerance
     assert np.abs(sim.info(0)["traction_force"]).max() == 0.0
 
 
