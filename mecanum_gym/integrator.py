@@ -338,7 +338,7 @@ def integrate_control_period(
         x[S_GROUND_IMPULSE + j] = 0.0
     slipping = int(plant[P_DYNAMICS]) == DYNAMICS_TRACTION
     for n in range(substeps):
-        ta = (step + n / substeps) * dt
+        ta: float = (step + n / substeps) * dt
         tb = (step + (n + 1.0) / substeps) * dt
         while ta < tb:
             te = next_edge(dist, ta, tb)

@@ -264,7 +264,7 @@ def _check_arrays(arrays: Mapping[str, Any], batched: bool) -> dict[str, NDArray
     for key in _METRIC_INPUTS:
         if key not in arrays:
             raise ValueError(f"episode records lack {key!r}; they need {list(_METRIC_INPUTS)}")
-        value = np.asarray(arrays[key], dtype=INFO_FIELDS[key].dtype)
+        value: NDArray[Any] = np.asarray(arrays[key], dtype=INFO_FIELDS[key].dtype)
         shape = RECORD_FIELDS[key]
         if value.ndim != lead + len(shape) or value.shape[lead:] != shape:
             expected = ("B", "L", *map(str, shape)) if batched else ("L", *map(str, shape))

@@ -80,7 +80,8 @@ def _check(obj: Any, where: str, optional: str) -> None:
 def _sample(obj: T, rng: np.random.Generator) -> T:
     """A copy with every range drawn from ``rng``, in field order (fixed values draw nothing)."""
     values = {f.name: getattr(obj, f.name) for f in fields(obj)}
-    return type(obj)(**{k: v if v is None else draw(v, rng) for k, v in values.items()})
+    drawn: dict[str, Any] = {k: v if v is None else draw(v, rng) for k, v in values.items()}
+    return type(obj)(**drawn)
 
 
 def _to_dict(obj: Any) -> dict[str, Any]:

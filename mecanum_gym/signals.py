@@ -44,7 +44,7 @@ def _mix64(z: np.uint64) -> np.uint64:
 
 
 @_jit
-def counter_normal(key: np.uint64, step: np.int64, channel: np.int64) -> float:
+def counter_normal(key: np.uint64, step: np.int64, channel: int) -> float:
     """A standard normal draw that depends only on ``(key, step, channel)`` (Box-Muller)."""
     h = _mix64(key ^ _mix64(np.uint64(step) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(channel)))
     g = _mix64(h + np.uint64(0x632BE59BD9B4E019))

@@ -288,7 +288,7 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         if ended.size:
             reasons = np.full(self.num_envs, None, dtype=object)
             for i in ended:
-                reasons[i] = sim.termination_reason(i)
+                reasons[i] = sim.termination_reason(int(i))
             infos["termination_reason"] = reasons
             infos["_termination_reason"] = np.isin(np.arange(self.num_envs), ended)
         return infos
