@@ -21,10 +21,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.policies import ActorCriticPolicy, BaseModel
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from agents.algorithms import algorithm_class
@@ -272,7 +274,7 @@ class LearnedPolicy:
             agent_obs = self.composition.observe(batch, start)
         if self.vec_normalize is not None:
             agent_obs = np.asarray(self.vec_normalize.normalize_obs(agent_obs))
-        action = self._model_action(agent_obs, deterministic)
+        action: NDArray[np.floating] = self._model_action(agent_obs, deterministic)
         if self.composition is not None:
             action = self.composition.compose(action)
         return (action[0] if single else action), state
@@ -292,9 +294,15 @@ class LearnedPolicy:
             policy.set_training_mode(False)
         with torch.no_grad():
             obs = torch.as_tensor(agent_obs, device=policy.device)
-            if deterministic and isinstance(getattr(policy, "action_dist", None), DiagGaussianDistribution):
+            if (
+                deterministic
+                and isinstance(policy, ActorCriticPolicy)
+                and isinstance(policy.action_dist, DiagGaussianDistribution)
+            ):
                 # The mode of PPO's diagonal Gaussian is its mean, the action net's output.
-                features = policy.extract_features(obs, policy.pi_features_extractor)
+                # The actor's features alone: ActorCriticPolicy's own extract_features returns the
+                # actor's and the critic's when they have separate extractors.
+                features = BaseModel.extract_features(policy, obs, policy.pi_features_extractor)
                 tensor = policy.action_net(policy.mlp_extractor.forward_actor(features))
             else:
                 tensor = policy._predict(obs, deterministic)
@@ -302,6 +310,7 @@ class LearnedPolicy:
         if policy.squash_output:
             return policy.unscale_action(action)
         space = policy.action_space
+        assert isinstance(space, spaces.Box)  # MecanumTrack-v0's torques
         return np.clip(action, space.low, space.high)
 
     @property

@@ -261,6 +261,15 @@ def test_pure_policy_round_trip(algorithm: str, tmp_path: Path) -> None:
     assert np.abs(stochastic[0]).max() <= 1.0
 
 
+def test_deterministic_ppo_policy_with_separate_actor_and_critic_extractors() -> None:
+    venv = make_vec_env(lambda: MecanumTrackEnv(**ENV), n_envs=1, seed=0)
+    kwargs = {"net_arch": [16], "share_features_extractor": False}
+    model = make_model("ppo", venv, {"policy_kwargs": kwargs}, seed=0)
+    policy = LearnedPolicy(model, PolicySpec("ppo", dict(ENV)), venv)
+    obs = 3.0 * np.random.default_rng(3).normal(size=(5, 15)).astype(np.float32)
+    assert_bitwise_equal(policy.predict(obs)[0], model.predict(obs, deterministic=True)[0], "actions")
+
+
 def test_load_policy_names_a_missing_file(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match=r"nothing\.zip"):
         load_policy(tmp_path / "nothing.zip")
