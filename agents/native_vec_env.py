@@ -21,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from mecanum_gym import MAX_EPISODE_STEPS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
@@ -51,7 +51,7 @@ class NativeVecEnv(VecEnv):
         self._actions: NDArray[Any] | None = None
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
 
-    def reset(self) -> VecEnvObs:
+    def reset(self) -> NDArray[np.float32]:
         """Reset every robot with the seeds and options set since the last reset, then clear them."""
         # set_options(dict) stores one deep copy shared by every robot: group robots by identity.
         groups: dict[int, tuple[dict[str, Any], list[int]]] = {}
@@ -73,7 +73,9 @@ class NativeVecEnv(VecEnv):
     def step_async(self, actions: NDArray[Any]) -> None:
         self._actions = actions
 
-    def step_wait(self) -> VecEnvStepReturn:
+    def step_wait(
+        self,
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], list[dict[str, Any]]]:
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
         actions, self._actions = self._actions, None

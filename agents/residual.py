@@ -68,7 +68,7 @@ def extend_observation(
     return np.concatenate([np.asarray(observation, dtype=np.float32), base], axis=-1)
 
 
-def extended_observation_space(space: spaces.Box, action_dim: int = 4) -> spaces.Box:
+def extended_observation_space(space: spaces.Box, action_dim: int = 4) -> spaces.Box[np.float32]:
     """The Box of :func:`extend_observation`: ``space`` followed by ``action_dim`` entries in [-1, 1]."""
     ones = np.ones(action_dim, dtype=np.float32)
     return spaces.Box(
@@ -129,7 +129,7 @@ class ResidualComposition:
         self.observe_base = bool(observe_base)
         self.base_action: NDArray[np.float32] | None = None
 
-    def observation_space(self, space: spaces.Box) -> spaces.Box:
+    def observation_space(self, space: spaces.Box[np.float32]) -> spaces.Box[np.float32]:
         """The agent's observation space, for the env's ``space`` of one robot."""
         return extended_observation_space(space) if self.observe_base else space
 
@@ -190,9 +190,11 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         self.composition = ResidualComposition(
             make_base_policy(base, env.unwrapped, base_options), scale, observe_base
         )
-        action_dim = int(np.prod(env.action_space.shape))
+        observation_space, action_space = env.observation_space, env.action_space
+        assert isinstance(observation_space, spaces.Box) and isinstance(action_space, spaces.Box)
+        action_dim = int(np.prod(action_space.shape))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
-        self.observation_space = self.composition.observation_space(env.observation_space)
+        self.observation_space = self.composition.observation_space(observation_space)
 
     @property
     def base(self) -> BasePolicy:

@@ -56,6 +56,8 @@ class ResidualVecEnv(VecEnvWrapper):
     :raises ValueError: ``venv`` is not a :class:`NativeVecEnv`, a bad scale or bad options.
     """
 
+    venv: NativeVecEnv
+
     def __init__(
         self,
         venv: NativeVecEnv,
@@ -71,9 +73,11 @@ class ResidualVecEnv(VecEnvWrapper):
             )
         base_policy = make_base_policy(base, venv.venv, base_options)
         composition = ResidualComposition(base_policy, scale, observe_base)
+        observation_space = venv.observation_space
+        assert isinstance(observation_space, spaces.Box)  # one robot's, of MecanumTrack-v0
         super().__init__(
             venv,
-            observation_space=composition.observation_space(venv.observation_space),
+            observation_space=composition.observation_space(observation_space),
             action_space=spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
         )
         self.composition = composition
