@@ -11,6 +11,8 @@ is ``call / (call + env step)``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 
@@ -49,6 +51,7 @@ class ControllerLoop:
         self.count = calibrate(self._run, seconds)
 
     def _run(self, count: int) -> float:
+        step: Callable[[Any], object]
         if self.name == "env":
             step, inputs = self.env.step, self.actions
         else:

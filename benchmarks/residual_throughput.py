@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 import train.train as training
 from agents.algorithms import algorithm_class
@@ -82,6 +84,7 @@ def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
     of its time. The methods are wrapped on the algorithm's class for the duration.
     """
     cls = algorithm_class(algorithm)
+    assert issubclass(cls, (OnPolicyAlgorithm, OffPolicyAlgorithm))  # SAC, TD3 and PPO
     seconds = {"rollouts": 0.0, "updates": 0.0, "evaluations": 0.0}
     inside = {"rollout": False}
     originals = {name: cls.__dict__.get(name) for name in ("collect_rollouts", "train")}
@@ -110,7 +113,7 @@ def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
         finally:
             seconds["evaluations"] += time.perf_counter() - start
 
-    cls.collect_rollouts, cls.train = timed_collect, timed_update
+    cls.collect_rollouts, cls.train = timed_collect, timed_update  # type: ignore[method-assign]
     training.evaluate_model = timed_evaluate
     try:
         yield seconds
@@ -193,13 +196,13 @@ def residual_ppo_and_sac(
     does one, which keeps the shipped one gradient step per two transitions.
     """
     native, dummy = f"native, {num_envs} envs", f"DummyVecEnv, {num_envs} envs"
-    ppo = {"n_envs": num_envs, "timesteps": ppo_timesteps}
+    ppo: dict[str, Any] = {"n_envs": num_envs, "timesteps": ppo_timesteps}
     if quick:
         ppo["hyperparameters"] = {"n_steps": 32}
     sac = {"n_envs": num_envs, "timesteps": sac_timesteps, "hyperparameters": {"gradient_steps": num_envs}}
     # Per config: the changes of both paths, the run as shipped (on DummyVecEnv, as before the
     # native path existed) and the target.
-    plans = {
+    plans: dict[str, tuple[dict[str, Any], tuple[str, dict[str, Any]], tuple[str, float] | None]] = {
         "residual_ppo": (
             ppo,
             ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": shipped_timesteps}),
