@@ -33,6 +33,7 @@ import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -254,7 +255,7 @@ def score_run(out: Path, test: TestConfig) -> dict[str, float]:
     for model in MODELS:
         path = out / f"{model}_model.zip"
         for scenario in test.scenarios:
-            result = evaluate(lambda env, p=path: load_policy(p, env), scenario, test.seeds, test.env)
+            result = evaluate(partial(load_policy, path), scenario, test.seeds, test.env)
             for metric in MAIN_METRICS:
                 scores[f"{model}/{scenario}/{metric}"] = result.summary[metric]["mean"]
     return scores
@@ -327,7 +328,8 @@ def run_sweep(
         )
     grid = tuner.fit()
     reported = {}
-    for result in grid:
+    for i in range(len(grid)):  # ResultGrid is a sequence by __getitem__, without __iter__
+        result = grid[i]
         if result.config is None:  # a trial that had not started
             continue
         metrics = {k: v for k, v in (result.metrics or {}).items() if k.split("/")[0] in MODELS}

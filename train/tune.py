@@ -342,7 +342,8 @@ def run_study(
         )
     grid = tuner.fit()
     rows = []
-    for result in grid:
+    for i in range(len(grid)):  # ResultGrid is a sequence by __getitem__, without __iter__
+        result = grid[i]
         error = "" if result.error is None else trial_error(result.error)
         if error or "objective" in (result.metrics or {}):
             rows.append({"error": error, **(result.config or {}), **(result.metrics or {})})
