@@ -51,7 +51,7 @@ def slipping_start(
     env = MecanumTrackEnv(scenario="slippery", traction={"friction_coefficient": 0.4})
     policy = baselines.make("nnasmc", env)
     obs, info = env.reset(seed=0)
-    robot = env.unwrapped.sim.robots[0]
+    robot = env.sim.robots[0]
     jac = inverse_kinematics_matrix(robot)
     scale = robot.wheel_radius / math.sqrt(2.0)
     times, rim, ground = [], [], []
