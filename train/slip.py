@@ -52,6 +52,7 @@ def slipping_start(
     policy = baselines.make("nnasmc", env)
     obs, info = env.reset(seed=0)
     robot = env.sim.robots[0]
+    assert robot is not None  # set by the reset above
     jac = inverse_kinematics_matrix(robot)
     scale = robot.wheel_radius / math.sqrt(2.0)
     times, rim, ground = [], [], []
