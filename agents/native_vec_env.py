@@ -49,6 +49,9 @@ class NativeVecEnv(VecEnv):
         self.venv = venv
         self.physical_info = bool(physical_info)
         self._actions: NDArray[Any] | None = None
+        #: The vector env's batched info of the last step (``{key, _key}`` arrays), taken before
+        #: the robots whose episode ended are reset: the physical entries of every robot's step.
+        self.step_infos: dict[str, Any] = {}
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
 
     def reset(self) -> VecEnvObs:
@@ -78,6 +81,7 @@ class NativeVecEnv(VecEnv):
             raise RuntimeError("step_wait() called without step_async()")
         actions, self._actions = self._actions, None
         obs, rewards, terminated, truncated, step_infos = self.venv.step(actions)
+        self.step_infos = step_infos
         dones = terminated | truncated
         infos = self._split_infos(step_infos, np.arange(self.num_envs))
         for info, flag in zip(infos, (truncated & ~terminated).tolist(), strict=True):

@@ -27,6 +27,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from agents.algorithms import algorithm_class
+from agents.history import ObservationHistory, check_history
 from agents.native_vec_env import make_native_vec_env
 from agents.residual import (
     DEFAULT_SCALE,
@@ -37,6 +38,7 @@ from agents.residual import (
     make_base_policy,
 )
 from agents.residual_vec import residual_vec_env
+from agents.training_reward import TrackingReward
 from mecanum_gym import ENV_ID
 from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.interface import split_kwargs
@@ -64,12 +66,15 @@ class ResidualSpec:
     :param base_options: the controller's options.
     :param scale: residual authority, fraction of the torque limit.
     :param observe_base: the agent observes the base action too.
+    :param history: the agent observes the last ``history`` applied actions and measurements
+        (:class:`agents.history.ObservationHistory`); 0 in descriptions saved before it existed.
     """
 
     base: str = "nnasmc"
     base_options: dict[str, Any] = field(default_factory=dict)
     scale: float = DEFAULT_SCALE
     observe_base: bool = False
+    history: int = 0
 
     def __post_init__(self) -> None:
         import baselines
@@ -89,6 +94,7 @@ class ResidualSpec:
         object.__setattr__(self, "scale", check_scale(self.scale))
         if not isinstance(self.observe_base, bool):
             raise ValueError(f"residual observe_base must be true or false, got {self.observe_base!r}")
+        object.__setattr__(self, "history", check_history(self.history))
 
     @classmethod
     def from_dict(cls, values: Any) -> ResidualSpec:
@@ -99,14 +105,23 @@ class ResidualSpec:
         return cls(**check_fields(cls, values, "residual", noun="key"))
 
 
-def make_env(env_kwargs: Mapping[str, Any], residual: ResidualSpec | None) -> gym.Env:
-    """``gym.make("MecanumTrack-v0", **env_kwargs)``, wrapped by :class:`ResidualWrapper` if residual."""
+def make_env(
+    env_kwargs: Mapping[str, Any], residual: ResidualSpec | None, reward: TrackingReward | None = None
+) -> gym.Env:
+    """``gym.make("MecanumTrack-v0", **env_kwargs)``, wrapped by :class:`ResidualWrapper` if residual.
+
+    :param reward: the training reward of the residual wrapper (None: the env's).
+    :raises ValueError: a training reward without a residual.
+    """
     env = gym.make(ENV_ID, **dict(env_kwargs))
     if residual is None:
+        if reward is not None:
+            raise ValueError("a training reward needs a residual composition (residual: ...)")
         return env
     return ResidualWrapper(
-        env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base
-    )
+        env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base,
+        history=residual.history, reward=reward,
+    )  # fmt: skip
 
 
 def make_training_envs(
@@ -115,6 +130,7 @@ def make_training_envs(
     num_envs: int,
     seed: int | None = None,
     native: bool = True,
+    reward: TrackingReward | None = None,
 ) -> VecEnv:
     """``num_envs`` training envs with an episode monitor; env ``i`` is seeded ``seed + i``.
 
@@ -126,21 +142,28 @@ def make_training_envs(
         :class:`agents.NativeVecEnv` for a pure-RL agent) under ``VecMonitor``, without the
         physical ``info`` entries, which training does not read. ``False``: SB3's ``DummyVecEnv``
         of ``Monitor(make_env(...))``, one env after the other; the same transitions, slower.
+    :param reward: the training reward of a residual agent (None: the env's).
+    :raises ValueError: a training reward without a residual.
     """
     if not native:
-        return make_vec_env(lambda: make_env(env_kwargs, residual), n_envs=num_envs, seed=seed)
+        return make_vec_env(lambda: make_env(env_kwargs, residual, reward), n_envs=num_envs, seed=seed)
     if residual is None:
+        if reward is not None:
+            raise ValueError("a training reward needs a residual composition (residual: ...)")
         return VecMonitor(make_native_vec_env(num_envs, seed=seed, physical_info=False, **dict(env_kwargs)))
     venv = residual_vec_env(
         num_envs, env_kwargs, residual.base, residual.base_options, residual.scale, residual.observe_base,
-        seed=seed, physical_info=False,
+        seed=seed, physical_info=False, history=residual.history, reward=reward,
     )  # fmt: skip
     return VecMonitor(venv)
 
 
 def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
-    """The agent's observation shape: the env's, plus the base action if it is observed."""
-    return (OBS_SIZE + (ACTION_SIZE if residual is not None and residual.observe_base else 0),)
+    """The agent's observation shape: the env's, plus the base action and the history if observed."""
+    if residual is None:
+        return (OBS_SIZE,)
+    history = ObservationHistory(residual.history)
+    return (OBS_SIZE + (ACTION_SIZE if residual.observe_base else 0) + history.size,)
 
 
 @dataclass(frozen=True)
@@ -221,8 +244,10 @@ class LearnedPolicy:
 
     ``predict`` takes the env's observations, of shape ``(15,)`` or ``(B, 15)``, and returns the
     action applied to the env: for a residual agent ``clip(a_base + scale * a_residual, -1, 1)``,
-    with the base controller run on the same observations (its memory is cleared where
-    ``episode_start`` is true, as for the scripted controllers).
+    with the base controller run on the same observations and the agent observing what
+    :class:`ResidualComposition` gives it (the base action, the history); the base controller's
+    memory and the history are cleared where ``episode_start`` is true, as for the scripted
+    controllers.
 
     :param model: the SB3 model.
     :param spec: its description.
@@ -245,7 +270,9 @@ class LearnedPolicy:
         self.composition = None
         if residual is not None:
             base = make_base_policy(residual.base, env, residual.base_options)
-            self.composition = ResidualComposition(base, residual.scale, residual.observe_base)
+            self.composition = ResidualComposition(
+                base, residual.scale, residual.observe_base, residual.history
+            )
 
     def predict(
         self,
@@ -302,9 +329,9 @@ class LearnedPolicy:
         return None if self.composition is None else self.composition.base
 
     def reset(self) -> None:
-        """Clear the base controller's memory."""
+        """Clear the base controller's memory and the history."""
         if self.composition is not None:
-            self.composition.base.reset()
+            self.composition.reset()
 
 
 def _observation_size(env: Any) -> tuple[int, ...]:

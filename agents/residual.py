@@ -20,6 +20,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from agents.history import ObservationHistory
+from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation import Policy
 from mecanum_gym.specs import check_real
 
@@ -117,38 +119,86 @@ class ResidualComposition:
     :class:`agents.residual_vec.ResidualVecEnv` (a batch) and
     :class:`agents.policy.LearnedPolicy` (evaluation) all compose through it.
 
+    The agent's observation is the env's (15 entries), then the base action (4, with
+    ``observe_base``), then the history features of :class:`agents.history.ObservationHistory`
+    (``history * 11``).
+
     :param base: the base controller (batched ``predict`` and ``reset``).
     :param scale: residual authority as a fraction of the torque limit.
     :param observe_base: the agent's observation is followed by the base action.
-    :raises ValueError: a scale that is not a finite number > 0.
+    :param history: ``k``, the number of past applied actions and measurements observed.
+    :raises ValueError: a scale that is not a finite number > 0, a history that is not a whole
+        number >= 0.
     """
 
-    def __init__(self, base: BasePolicy, scale: float = DEFAULT_SCALE, observe_base: bool = False) -> None:
+    def __init__(
+        self, base: BasePolicy, scale: float = DEFAULT_SCALE, observe_base: bool = False, history: int = 0
+    ) -> None:
         self.base = base
         self.scale = check_scale(scale)
         self.observe_base = bool(observe_base)
+        self.history = ObservationHistory(history)
         self.base_action: NDArray[np.float32] | None = None
+        #: ``(B, 4)`` the actions of the last :meth:`compose`, and those of the step before (NaN
+        #: rows where that step began an episode).
+        self.applied: NDArray[np.float64] | None = None
+        self.previous_applied: NDArray[np.float64] | None = None
+        self._starts = np.ones(0, dtype=bool)
+
+    def applied_actions(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(applied, previous_applied)`` of the last :meth:`compose`.
+
+        :raises RuntimeError: nothing composed yet.
+        """
+        if self.applied is None or self.previous_applied is None:
+            raise RuntimeError("no action composed yet: reset the env and step it first")
+        return self.applied, self.previous_applied
+
+    def reset(self) -> None:
+        """Clear the base controller's memory and the history: the next :meth:`observe` starts every row."""
+        self.base.reset()
+        self.base_action = self.applied = self.previous_applied = None
+
+    @property
+    def has_memory(self) -> bool:
+        """Whether the agent's observation depends on more than the env's observation."""
+        return self.observe_base or self.history.length > 0
 
     def observation_space(self, space: spaces.Box) -> spaces.Box:
         """The agent's observation space, for the env's ``space`` of one robot."""
-        return extended_observation_space(space) if self.observe_base else space
-
-    def agent_observation(
-        self, observation: NDArray[np.floating], base_action: NDArray[np.floating]
-    ) -> NDArray[np.floating]:
-        """What the agent sees of ``observation`` with the base action ``base_action``."""
-        return extend_observation(observation, base_action) if self.observe_base else observation
+        if self.observe_base:
+            space = extended_observation_space(space)
+        if not self.history.length:
+            return space
+        low, high = self.history.space(space)
+        return spaces.Box(
+            np.concatenate([space.low, low]), np.concatenate([space.high, high]), dtype=np.float32
+        )
 
     def observe(
         self, observation: NDArray[np.floating], episode_start: NDArray[np.bool_] | None
     ) -> NDArray[np.floating]:
         """Run the base controller on a batch ``(B, 15)``; the agent's observations ``(B, ...)``.
 
-        :param episode_start: ``(B,)``, the rows whose base memory is cleared first, or None.
+        :param episode_start: ``(B,)``, the rows whose memory (base controller's and history) is
+            cleared first, or None (every row goes on; on a new batch size, every row starts).
         """
+        batch = observation.shape[0]
+        if self.base_action is None or self.base_action.shape[0] != batch:
+            starts = np.ones(batch, dtype=bool)
+        elif episode_start is None:
+            starts = np.zeros(batch, dtype=bool)
+        else:
+            starts = np.asarray(episode_start, dtype=bool).reshape(batch)
         action, _ = self.base.predict(observation, episode_start=episode_start, deterministic=True)
         self.base_action = np.asarray(action)
-        return self.agent_observation(observation, self.base_action)
+        self._starts = starts
+        if self.history.length:
+            self.history.advance(np.asarray(observation), starts)
+        agent = extend_observation(observation, self.base_action) if self.observe_base else observation
+        if not self.history.length:
+            return agent
+        return np.concatenate([np.asarray(agent, dtype=np.float32), self.history.features()], axis=1)
 
     def compose(self, residual: NDArray[np.floating]) -> NDArray[np.float64]:
         """The applied actions (:func:`compose_action`) for a batch of residuals on the last base actions.
@@ -157,7 +207,15 @@ class ResidualComposition:
         """
         if self.base_action is None:
             raise RuntimeError("compose() called before observe(): reset the env first")
-        return compose_action(self.base_action, residual, self.scale)
+        applied = compose_action(self.base_action, residual, self.scale)
+        previous = self.applied
+        if previous is None or previous.shape != applied.shape:
+            previous = np.full_like(applied, np.nan)
+        self.previous_applied = np.where(self._starts[:, None], np.nan, previous)
+        self.applied = applied
+        if self.history.length:
+            self.history.record(applied)
+        return applied
 
 
 Array = NDArray[np.float32]
@@ -167,15 +225,19 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
     """The env seen by a residual agent: its action is added to a scripted controller's.
 
     At every step the base controller is run on the current observation, and the env receives
-    ``clip(a_base + scale * a_residual, -1, 1)``. The base controller's memory is cleared at each
-    reset. ``info["saturated"]`` is the env's: an action entry at -1 or 1, which a clipped
-    composition is, counts as saturated.
+    ``clip(a_base + scale * a_residual, -1, 1)``. The base controller's memory and the history are
+    cleared at each reset. ``info["saturated"]`` is the env's: an action entry at -1 or 1, which a
+    clipped composition is, counts as saturated.
 
     :param env: a ``MecanumTrack-v0`` env (possibly wrapped).
     :param base: the controller name for :func:`baselines.make` or a policy object.
     :param base_options: the controller's options.
     :param scale: residual authority as a fraction of the torque limit.
     :param observe_base: append the base action (4 entries in [-1, 1]) to the observation.
+    :param history: append the last ``history`` applied actions and measurements
+        (:class:`agents.history.ObservationHistory`).
+    :param reward: a training reward that replaces the env's
+        (:class:`agents.training_reward.TrackingReward`), or None for the env's.
     """
 
     def __init__(
@@ -185,11 +247,14 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         base_options: Mapping[str, Any] | None = None,
         scale: float = DEFAULT_SCALE,
         observe_base: bool = False,
+        history: int = 0,
+        reward: TrackingReward | None = None,
     ) -> None:
         super().__init__(env)
         self.composition = ResidualComposition(
-            make_base_policy(base, env.unwrapped, base_options), scale, observe_base
+            make_base_policy(base, env.unwrapped, base_options), scale, observe_base, history
         )
+        self.reward = reward
         action_dim = int(np.prod(env.action_space.shape))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
         self.observation_space = self.composition.observation_space(env.observation_space)
@@ -227,5 +292,9 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
             raise ValueError(
                 f"residual action must have shape {self.action_space.shape}, got {residual.shape}"
             )
-        obs, reward, terminated, truncated, info = self.env.step(self.composition.compose(residual[None])[0])
+        composition = self.composition
+        obs, reward, terminated, truncated, info = self.env.step(composition.compose(residual[None])[0])
+        if self.reward is not None:
+            pose, reference = info["pose"][None], info["reference"][None]
+            reward = self.reward(pose, reference, *composition.applied_actions())[0]
         return self._observe(obs, False), float(reward), terminated, truncated, info

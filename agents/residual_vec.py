@@ -6,10 +6,13 @@ one call of the base controller on the whole batch, then ``clip(a_base + scale *
 1)`` (:class:`~agents.residual.ResidualComposition`). It gives, step for step and bit for bit,
 what SB3's ``DummyVecEnv`` over ``ResidualWrapper`` envs with the same seeds gives:
 
-- a robot whose episode ended is reset at once and its base controller's memory cleared, as
-  ``ResidualWrapper.reset`` does; ``terminal_observation`` holds the last observation of the
-  episode, extended (with ``observe_base``) with the base action computed on it before the
-  memory is cleared;
+- a robot whose episode ended is reset at once and its base controller's memory and history
+  cleared, as ``ResidualWrapper.reset`` does; ``terminal_observation`` holds the agent's view of
+  the last observation of the episode (with ``observe_base`` and ``history``: the base action
+  and history computed on it before the memory is cleared);
+- with a training ``reward``, the rewards are computed from the native env's batched physical
+  info of the step (:attr:`NativeVecEnv.step_infos`), as ``ResidualWrapper`` computes them from
+  each robot's ``info``;
 - ``seed``, ``set_options``, ``reset_infos`` and ``TimeLimit.truncated`` are those of the native
   adapter underneath.
 
@@ -35,6 +38,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 from agents.residual import DEFAULT_SCALE, BasePolicy, ResidualComposition, make_base_policy
+from agents.training_reward import TrackingReward
 
 __all__ = ["ResidualVecEnv", "residual_vec_env"]
 
@@ -47,12 +51,14 @@ class ResidualVecEnv(VecEnvWrapper):
 
     :param venv: the native adapter (``agents.make_native_vec_env(...)``).
     :param base: the controller name for :func:`baselines.make` or a policy object (batched
-        ``predict``, ``reset``, and a deep copy when ``observe_base`` is true: the base action of
-        a terminal observation is computed on a copy, so that the robots that go on are not
-        stepped twice).
+        ``predict``, ``reset``, and a deep copy when ``observe_base`` is true or ``history`` > 0:
+        the agent's view of a terminal observation is computed on a copy of the composition, so
+        that the robots that go on are not stepped twice).
     :param base_options: the controller's options.
     :param scale: residual authority as a fraction of the torque limit.
     :param observe_base: append the base action (4 entries in [-1, 1]) to the observations.
+    :param history: append the last ``history`` applied actions and measurements.
+    :param reward: a training reward that replaces the env's, or None.
     :raises ValueError: ``venv`` is not a :class:`NativeVecEnv`, a bad scale or bad options.
     """
 
@@ -63,6 +69,8 @@ class ResidualVecEnv(VecEnvWrapper):
         base_options: Mapping[str, Any] | None = None,
         scale: float = DEFAULT_SCALE,
         observe_base: bool = False,
+        history: int = 0,
+        reward: TrackingReward | None = None,
     ) -> None:
         if not isinstance(venv, NativeVecEnv):
             raise ValueError(
@@ -70,13 +78,15 @@ class ResidualVecEnv(VecEnvWrapper):
                 f"got {type(venv).__name__}"
             )
         base_policy = make_base_policy(base, venv.venv, base_options)
-        composition = ResidualComposition(base_policy, scale, observe_base)
+        composition = ResidualComposition(base_policy, scale, observe_base, history)
         super().__init__(
             venv,
             observation_space=composition.observation_space(venv.observation_space),
             action_space=spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
         )
         self.composition = composition
+        self.native = venv
+        self.reward = reward
         self.reset_infos = venv.reset_infos  # the adapter fills this list in place
         self._all = np.ones(self.num_envs, dtype=bool)
 
@@ -103,24 +113,28 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
+        composition = self.composition
+        if self.reward is not None:
+            step = self.native.step_infos
+            rewards = self.reward(step["pose"], step["reference"], *composition.applied_actions())
+            rewards = rewards.astype(np.float32)
         ended = np.flatnonzero(dones)
-        if ended.size and self.composition.observe_base:
+        if ended.size and composition.has_memory:
             self._extend_terminal_observations(obs, ended, infos)
-        return self.composition.observe(obs, dones), rewards, dones, infos
+        return composition.observe(obs, dones), rewards, dones, infos
 
     def _extend_terminal_observations(
         self, obs: NDArray[np.float32], ended: NDArray[np.intp], infos: list[dict[str, Any]]
     ) -> None:
-        """Extend the terminal observations with the base action on them, memory continued.
+        """Replace the terminal observations by the agent's view of them, memory continued.
 
-        The base controller is run on a copy, on the whole batch (the terminal observations in
-        their rows), so that the rows still running are stepped once, by :meth:`step_wait`.
+        A copy of the composition observes the whole batch (the terminal observations in their
+        rows), so that the rows still running are stepped once, by :meth:`step_wait`.
         """
         terminal = obs.copy()
         for i in ended:
             terminal[i] = infos[i]["terminal_observation"]
-        action, _ = copy.deepcopy(self.base).predict(terminal, deterministic=True)
-        extended = self.composition.agent_observation(terminal[ended], np.asarray(action)[ended])
+        extended = copy.deepcopy(self.composition).observe(terminal, None)[ended]
         for i, row in zip(ended, extended, strict=True):
             infos[i]["terminal_observation"] = row
 
@@ -155,6 +169,8 @@ def residual_vec_env(
     observe_base: bool = False,
     seed: int | None = None,
     physical_info: bool = True,
+    history: int = 0,
+    reward: TrackingReward | None = None,
 ) -> ResidualVecEnv:
     """``num_envs`` residual robots in one native batch: the vectorised ``ResidualWrapper``.
 
@@ -167,6 +183,10 @@ def residual_vec_env(
     :param seed: robot ``i`` gets ``seed + i`` at the first reset (None: fresh entropy).
     :param physical_info: keep the physical ``info`` entries (see :class:`NativeVecEnv`); training
         does not read them and runs faster without.
+    :param history: append the last ``history`` applied actions and measurements.
+    :param reward: a training reward that replaces the env's, or None.
     """
     venv = make_native_vec_env(num_envs, seed=seed, physical_info=physical_info, **dict(env_kwargs or {}))
-    return ResidualVecEnv(venv, base, base_options, scale=scale, observe_base=observe_base)
+    return ResidualVecEnv(
+        venv, base, base_options, scale=scale, observe_base=observe_base, history=history, reward=reward
+    )

@@ -17,6 +17,7 @@ import mecanum_gym
 from agents import ResidualWrapper
 from agents.native_vec_env import make_native_vec_env
 from agents.residual_vec import ResidualVecEnv, residual_vec_env
+from agents.training_reward import TrackingReward
 
 NUM_ENVS = 5
 
@@ -59,15 +60,29 @@ def run_side_by_side(
     return counts
 
 
-@pytest.mark.parametrize("observe_base", [False, True])
+#: What the agent observes besides the env's observation, and the training reward: the
+#: observation sizes are 15 + 4 (base action) + 11 per step of history.
+VIEWS = {
+    "plain": ({"observe_base": False}, 15),
+    "base_action": ({"observe_base": True}, 19),
+    "history": ({"observe_base": False, "history": 2}, 37),
+    "base_history_reward": (
+        {"observe_base": True, "history": 3, "reward": TrackingReward(effort_weight=0.1, rate_weight=0.2)},
+        52,
+    ),
+}
+
+
+@pytest.mark.parametrize("view", sorted(VIEWS))
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_matches_dummy_vec_env_of_residual_wrappers(case: str, observe_base: bool) -> None:
+def test_matches_dummy_vec_env_of_residual_wrappers(case: str, view: str) -> None:
     kwargs, expect = CASES[case]
-    residual = {"base": "nnasmc", "scale": 0.5, "observe_base": observe_base}
+    options, size = VIEWS[view]
+    residual = {"base": "nnasmc", "scale": 0.5, **options}
     ours = residual_vec_env(NUM_ENVS, kwargs, **residual)
     theirs = dummy_residual_env(NUM_ENVS, kwargs, **residual)
     assert ours.observation_space == theirs.observation_space
-    assert ours.observation_space.shape == ((19,) if observe_base else (15,))
+    assert ours.observation_space.shape == (size,)
     assert ours.action_space == theirs.action_space
     rng = np.random.default_rng(3)
     counts = {"terminated": 0, "truncated": 0, "saturated": 0}

@@ -50,6 +50,7 @@ from agents.policy import (
     observation_shape,
     save_policy,
 )
+from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.specs import check_fields
@@ -146,6 +147,8 @@ class TrainConfig:
     :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``: ``scenario`` and any
         override (``duration``, ``control_period``...).
     :param residual: the composition with a base controller; None trains a pure-RL agent.
+    :param training_reward: a reward that replaces the env's for training, computed agent-side
+        (:class:`agents.training_reward.TrackingReward`; residual agents only); None: the env's.
     :param zero_init: zero the actor's output layer, so that a residual agent starts from its
         base controller.
     :param normalize: normalise observations with ``VecNormalize`` (rewards are left alone).
@@ -162,6 +165,7 @@ class TrainConfig:
     vec_env: str = "native"
     env: dict[str, Any] = field(default_factory=lambda: {"scenario": "randomized"})
     residual: ResidualSpec | None = None
+    training_reward: TrackingReward | None = None
     zero_init: bool = False
     normalize: bool = False
     hyperparameters: dict[str, Any] = field(default_factory=dict)
@@ -183,6 +187,12 @@ class TrainConfig:
             object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
         elif self.residual is not None and not isinstance(self.residual, ResidualSpec):
             raise ValueError(f"residual must be a mapping or null, got {self.residual!r}")
+        if isinstance(self.training_reward, Mapping):
+            object.__setattr__(self, "training_reward", TrackingReward.from_dict(self.training_reward))
+        elif self.training_reward is not None and not isinstance(self.training_reward, TrackingReward):
+            raise ValueError(f"training_reward must be a mapping or null, got {self.training_reward!r}")
+        if self.training_reward is not None and self.residual is None:
+            raise ValueError("training_reward needs a residual composition (residual: ...)")
         for name in ("zero_init", "normalize"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
@@ -404,7 +414,7 @@ def prepare_run(
         or an ``out`` that cannot be created or written.
     """
     check_output(out, resume)
-    make_env(config.env, config.residual).close()
+    make_env(config.env, config.residual, config.training_reward).close()
     model: BaseAlgorithm | None = None
     if resume is not None:
         cls = algorithm_class(config.algorithm)
@@ -447,8 +457,9 @@ def _learn(
     # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
     env_seed = config.seed + (0 if model is None else model.num_timesteps)
     venv = make_training_envs(
-        config.env, config.residual, config.n_envs, seed=env_seed, native=config.vec_env == "native"
-    )
+        config.env, config.residual, config.n_envs, seed=env_seed, native=config.vec_env == "native",
+        reward=config.training_reward,
+    )  # fmt: skip
     if config.normalize:
         stats = None if resume is None else _companion(Path(resume), "vecnormalize")
         venv = (

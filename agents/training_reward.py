@@ -1,0 +1,112 @@
+"""A training reward that resolves millimetres, computed agent-side from the env's physical info.
+
+The env's own reward, ``exp(-(e_p / 0.1 m)^2 - ...)``, is flat near zero error: between 1 and
+10 mm of position error it changes by 1 %, less than the effort term, so an agent trained on it
+cannot tell a millimetre-accurate correction from none. :class:`TrackingReward` replaces it for
+training, batched, from the true pose and reference of the step (``info["pose"]``,
+``info["reference"]``) and the applied actions:
+
+::
+
+    r = max(0, 1 - log(1 + (e_p / s_p)^2 + (e_phi / s_phi)^2) / log(1 + (e_0 / s_p)^2))
+        - w_u mean(a^2) / u_ref - w_du mean(|a - a_prev|) / du_ref
+
+with ``e_p`` the true position error (m), ``e_phi`` the wrapped heading error (rad), ``a`` the
+applied normalised torques (means over the four wheels) and ``a_prev`` those of the previous step
+of the episode (no rate term at its first step). The log term's slope is largest around
+``e_p = s_p`` (2 mm by default) and it still changes by 0.16 between 5 and 10 mm; the tracking
+part is 1 at zero error and reaches 0 at ``e_0`` (10 cm), so a step is never worth less than
+leaving the episode by termination. The effort and rate terms are relative to references that a
+config sets to a comparator's mean squared action and mean absolute action change (its
+``control_energy / (duration * 4 * torque_limit^2)`` and ``chattering / torque_limit``), so
+``w_u = 0.1`` costs 0.1 a step at the comparator's effort.
+
+It lives agent-side (the residual wrappers apply it) rather than in the compiled kernel, which
+keeps the env's reward and its documented contract unchanged; evaluation never reads rewards.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mecanum_gym.specs import check_fields, check_real
+
+__all__ = ["TrackingReward"]
+
+
+@dataclass(frozen=True)
+class TrackingReward:
+    """The training reward above, batched.
+
+    :param position_scale: ``s_p``, m.
+    :param heading_scale: ``s_phi``, rad.
+    :param zero_error: ``e_0``, m: the position error at which the tracking part reaches 0.
+    :param effort_weight: ``w_u``.
+    :param effort_reference: ``u_ref``, the mean squared normalised torque that costs ``w_u``.
+    :param rate_weight: ``w_du``.
+    :param rate_reference: ``du_ref``, the mean absolute normalised torque change that costs ``w_du``.
+    :raises ValueError: a field that is not a finite number, a scale or reference <= 0, a weight < 0,
+        or ``zero_error <= position_scale``.
+    """
+
+    position_scale: float = 0.002
+    heading_scale: float = 0.01
+    zero_error: float = 0.1
+    effort_weight: float = 0.0
+    effort_reference: float = 1.0
+    rate_weight: float = 0.0
+    rate_reference: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("position_scale", "heading_scale", "zero_error", "effort_reference", "rate_reference"):
+            if check_real(getattr(self, name), f"training_reward.{name}") <= 0.0:
+                raise ValueError(f"training_reward.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("effort_weight", "rate_weight"):
+            if check_real(getattr(self, name), f"training_reward.{name}") < 0.0:
+                raise ValueError(f"training_reward.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.zero_error <= self.position_scale:
+            raise ValueError(
+                f"training_reward.zero_error ({self.zero_error!r}) must be > position_scale "
+                f"({self.position_scale!r})"
+            )
+        for name in self.__dataclass_fields__:
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def from_dict(cls, values: Any) -> TrackingReward:
+        """From plain data.
+
+        :raises ValueError: an unknown key or an invalid value.
+        """
+        return cls(**check_fields(cls, values, "training_reward", noun="key"))
+
+    def __call__(
+        self,
+        pose: NDArray[np.floating],
+        reference: NDArray[np.floating],
+        applied: NDArray[np.floating],
+        previous: NDArray[np.floating],
+    ) -> NDArray[np.float64]:
+        """The rewards ``(B,)`` of a batch of steps.
+
+        :param pose: ``(B, 3)`` true poses after the step (``info["pose"]``).
+        :param reference: ``(B, 3)`` reference poses (``info["reference"]``).
+        :param applied: ``(B, 4)`` the normalised torques applied at the step.
+        :param previous: ``(B, 4)`` those of the step before, NaN rows at an episode's first step.
+        """
+        error = np.asarray(reference, dtype=np.float64) - np.asarray(pose, dtype=np.float64)
+        heading = (error[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        shaped = (np.hypot(error[:, 0], error[:, 1]) / self.position_scale) ** 2
+        shaped += (heading / self.heading_scale) ** 2
+        floor = math.log1p((self.zero_error / self.position_scale) ** 2)
+        tracking = np.maximum(0.0, 1.0 - np.log1p(shaped) / floor)
+        applied = np.asarray(applied, dtype=np.float64)
+        effort = np.mean(applied**2, axis=1) / self.effort_reference
+        change = np.mean(np.abs(applied - np.asarray(previous, dtype=np.float64)), axis=1)
+        rate = np.where(np.isnan(change), 0.0, change) / self.rate_reference
+        return tracking - self.effort_weight * effort - self.rate_weight * rate
