@@ -13,7 +13,7 @@ from mecanum_gym.evaluation import evaluate
 from train.train import TrainConfig, load_config, main, train
 
 CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
-NAMES = ["residual_sac", "sac", "residual_td3", "td3", "residual_ppo", "ppo"]
+NAMES = ["residual_sac", "sac", "residual_td3", "td3", "residual_ppo", "ppo", "residual_ppo_s2r"]
 
 
 def quick(name: str, timesteps: int = 300, **changes: Any) -> TrainConfig:
@@ -39,7 +39,32 @@ def test_every_shipped_config_loads() -> None:
         assert config.name == name
         assert (config.residual is not None) == name.startswith("residual_")
         assert config.zero_init == name.startswith("residual_")
-        assert config.env["scenario"] == "randomized"
+        assert config.env["scenario"] == ("randomized_s2r" if name.endswith("_s2r") else "randomized")
+        assert config.evaluation.seed >= 20_000  # validation seeds, apart from the test seeds
+
+
+def test_the_s2r_config_observes_the_history_and_trains_on_the_millimetre_reward() -> None:
+    config = load_config(CONFIGS / "residual_ppo_s2r.yaml")
+    assert config.residual is not None and config.training_reward is not None
+    assert (config.residual.base, config.residual.scale, config.residual.history) == ("smc", 0.3, 4)
+    assert config.policy_spec().observation_shape == (15 + 4 + 4 * 11,)
+    assert config.training_reward.position_scale == 0.002
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"residual": None}, "training_reward needs a residual"),
+        ({"training_reward": {"position_scale": -1.0}}, "training_reward.position_scale must be > 0"),
+        ({"training_reward": {"sigma": 1.0}}, "unknown training_reward key"),
+        ({"training_reward": 3}, "training_reward must be a mapping"),
+    ],
+)
+def test_a_bad_training_reward_is_refused(changes: dict[str, Any], message: str) -> None:
+    values = yaml.safe_load((CONFIGS / "residual_ppo_s2r.yaml").read_text())
+    values.update(changes)
+    with pytest.raises(ValueError, match=message):
+        TrainConfig.from_dict(values)
 
 
 @pytest.mark.parametrize("name", NAMES)
