@@ -12,7 +12,7 @@
 #   exploration noise starts at std exp(-1.5) = 0.22 (2 N m).
 name: residual_ppo_s2r
 algorithm: ppo
-timesteps: 2000000
+timesteps: 5000000
 seed: 0
 n_envs: 32
 env:
