@@ -120,8 +120,9 @@ class ResidualVecEnv(VecEnvWrapper):
         composition = self.composition
         if self.reward is not None:
             step = self.native.step_infos
-            rewards = self.reward(step["pose"], step["reference"], *composition.applied_actions())
-            rewards = rewards.astype(np.float32)
+            rewards = self.reward(step["pose"], step["reference"], *composition.applied_actions()).astype(
+                np.float32
+            )
         ended = np.flatnonzero(dones)
         if ended.size and composition.has_memory:
             self._extend_terminal_observations(obs, ended, infos)
