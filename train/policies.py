@@ -48,18 +48,24 @@ def scripted_policy(name: str, env: ControlInterface, **options: Any) -> Policy:
 def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
     """A model saved by ``mecanum-train`` as a policy for ``env``, through :func:`agents.load_policy`.
 
-    ``agents`` (and with it torch and Stable-Baselines3) is imported only here.
+    ``agents`` (and with it torch and Stable-Baselines3) is imported only here. Torch is set to
+    one thread, as for training: the networks run on batches of a few hundred rows at most, where
+    a second thread only adds OpenMP's synchronisation, and with another job on the machine each
+    call then waits for a time slice (100 times slower measured here).
 
     :raises ValueError: no such file, or the RL dependencies are not installed.
     """
     if not Path(path).is_file():
         raise ValueError(f"no such model file: {path}")
     try:
+        import torch
+
         from agents import load_policy
     except ImportError as error:
         raise ValueError(
             f"loading {path} needs the RL part of the package (pip install 'mecanum-track[rl]'): {error}"
         ) from error
+    torch.set_num_threads(1)
     try:
         return load_policy(path, env)
     except FileNotFoundError as error:
