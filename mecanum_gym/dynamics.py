@@ -39,9 +39,12 @@ from mecanum_gym.layout import (
 )
 
 _jit = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
-@_jit
+@_inline
 def paper_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The paper's Lagrangian wheel dynamics, eqs. (5)-(11): the wheel speeds' and the pose's rates.
 
@@ -86,7 +89,7 @@ def paper_body_velocity(x: np.ndarray, plant: np.ndarray) -> None:
         x[S_BODY_VELOCITY + r] = acc
 
 
-@_jit
+@_inline
 def derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = dx/dt``: the actuator's part, then the dynamics model the plant row names.
 

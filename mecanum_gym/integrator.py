@@ -44,9 +44,12 @@ WORK_ROWS = 11
 WORK_COLS = max(STATE_SIZE, INPUT_SIZE)
 
 _jit = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
-@_jit
+@_inline
 def integrated_size(plant: np.ndarray) -> int:
     """How much of the state the integrator advances for this plant row.
 
@@ -62,7 +65,7 @@ def integrated_size(plant: np.ndarray) -> int:
     return S_EFFECTS
 
 
-@_jit
+@_inline
 def _set_inputs(u: np.ndarray, disturbance: np.ndarray, dry: np.ndarray, inputs: np.ndarray) -> None:
     """``inputs = (u, disturbance, dry)`` in the ``U_*`` layout."""
     for j in range(4):
@@ -71,7 +74,7 @@ def _set_inputs(u: np.ndarray, disturbance: np.ndarray, dry: np.ndarray, inputs:
         inputs[U_DRY_FRICTION + j] = dry[j]
 
 
-@_jit
+@_inline
 def disturbance_stages(
     dist: np.ndarray,
     ta: float,
@@ -134,7 +137,7 @@ def _rk4(
         x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@_jit
+@_inline
 def rk4_piece(
     x: np.ndarray,
     u: np.ndarray,
@@ -156,7 +159,7 @@ def rk4_piece(
         _rk4(x, u, ta, tb, plant, stages, dry, work, STATE_SIZE)
 
 
-@_jit
+@_inline
 def step_piece(
     x: np.ndarray,
     u: np.ndarray,

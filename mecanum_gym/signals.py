@@ -33,6 +33,9 @@ from mecanum_gym.layout import (
 )
 
 _jit = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -122,7 +125,7 @@ def reference_series(traj: np.ndarray, times: np.ndarray, out: np.ndarray) -> No
         reference(traj, times[k], out[k])
 
 
-@_jit
+@_inline
 def smooth_disturbance(dist: np.ndarray, t: float, t_piece: float, out: np.ndarray) -> None:
     """Sum of the deterministic disturbance torques at time ``t`` (N m per wheel) into ``out``.
 
@@ -149,7 +152,7 @@ def smooth_disturbance(dist: np.ndarray, t: float, t_piece: float, out: np.ndarr
             out[j] += value * row[6 + j]
 
 
-@_jit
+@_inline
 def next_edge(dist: np.ndarray, ta: float, tb: float) -> float:
     """The first jump of the deterministic disturbance in ``(ta, tb)``, or ``tb``.
 
