@@ -72,9 +72,9 @@ PAPER_METRICS: tuple[str, ...] = (
     "saturation_fraction",
 )
 
-#: Scenarios of the robustness study and their number of seeds. Only ``randomized`` draws
-#: anything at reset; the others are deterministic (``tests/test_paper.py`` checks it), so one
-#: seed says all.
+#: Scenarios of the robustness study and their number of seeds. Every scenario but ``paper_s2r``
+#: draws its plant, start or disturbance per seed; ``paper_s2r`` is deterministic
+#: (``tests/test_paper.py`` checks the scenarios given one seed), so one seed says all.
 ROBUSTNESS_SEEDS: dict[str, int] = {
     "randomized": 100,
     "heavy_payload": 100,
