@@ -143,13 +143,17 @@ def test_comparisons_across_training_seeds_against_an_independent_computation() 
     assert comparison.iqm == pytest.approx(2.5)  # the middle half of 1, 2, 3, 10
     assert comparison.improvement == pytest.approx(0.5)  # 1 and 2 beat 2.5; 3 and 10 do not
     assert (comparison.runs, comparison.failed) == (4, 1)
+    relative = values / 2.5 - 1.0
+    assert comparison.change == pytest.approx(relative.mean())
+    assert comparison.change_ci95 == pytest.approx(3.182446 * relative.std(ddof=1) / 2.0, rel=1e-5)
     ties = compare_runs("a", "final", "paper", "settled_rmse", {0: 1.0, 1: 1.0}, 0, "b", [1.0, 1.0])
     assert ties.improvement == 0.5
     assert compare_runs("a", "final", "paper", "settled_rmse", {0: 1.0}, 0, "b", [2.0]).improvement == 1.0
     empty = compare_runs("a", "best", "paper", "settled_rmse", {}, 2, "b", [1.0])
     assert math.isnan(empty.mean) and math.isnan(empty.improvement) and empty.failed == 2
     table = markdown_comparisons([comparison, empty])
-    assert "| a | final | paper | 4 | 1 | 4 ± 6.5 | 2.5 | 0.5 |" in table
+    assert "| a | final | paper | 4 | 1 | 4 ± 6.5 | 2.5 | 0.5 | +60.0 ± 259.8 % |" in table
+    assert table.endswith("| a | best | paper | 0 | 2 | n/a | n/a | n/a | n/a |")
     with pytest.raises(ValueError, match="unknown metric"):
         compare_runs("a", "final", "paper", "rmse", scores, 0, "b", [1.0])
 

@@ -6,7 +6,9 @@ runs of a config as Agarwal et al. (NeurIPS 2021) recommend, with ``rliable``: t
 half-width of its 95 % Student t interval over runs, the interquartile mean (IQM) and the
 probability of improvement over a baseline, ``P(X < Y)`` for a metric where lower is better, the
 Mann-Whitney estimate over every pair of a config's run and a baseline's run (a scripted
-baseline has one run). The tables are written like ``mecanum-eval``'s (Markdown, CSV, JSON).
+baseline has one run), and the relative change against the baseline's mean, ``X / mean(Y) - 1``
+per run, with its mean and 95 % t interval over runs (negative is better). The tables are
+written like ``mecanum-eval``'s (Markdown, CSV, JSON).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ class RunComparison:
     :param mean: mean over runs; ``ci95`` the half-width of its 95 % t interval (NaN below 2 runs).
     :param iqm: the interquartile mean over runs.
     :param baseline: the baseline's label; ``improvement`` ``P(run < baseline run)``.
+    :param change: the mean over runs of ``run / mean(baseline runs) - 1``; ``change_ci95`` the
+        half-width of its 95 % t interval (NaN below 2 runs).
     :param scores: the score of each run, by training seed.
     """
 
@@ -53,6 +57,8 @@ class RunComparison:
     iqm: float
     baseline: str
     improvement: float
+    change: float
+    change_ci95: float
     scores: dict[int, float]
 
 
@@ -83,10 +89,12 @@ def compare_runs(
         iqm = float(rly.aggregate_iqm(values[:, None]))
     else:
         mean = ci95 = iqm = nan
-    improvement = nan
+    improvement = change = change_ci95 = nan
     if values.size and reference.size:
         # rliable counts higher as better: compare the negated errors.
         improvement = float(rly.probability_of_improvement(-values[:, None], -reference[:, None]))
+        relative = aggregate_metrics([{metric: value / reference.mean() - 1.0} for value in values])[metric]
+        change, change_ci95 = relative["mean"], relative["ci95"]
     return RunComparison(
         config=config,
         model=model,
@@ -99,6 +107,8 @@ def compare_runs(
         iqm=iqm,
         baseline=baseline,
         improvement=improvement,
+        change=float(change),
+        change_ci95=float(change_ci95),
         scores={seed: float(scores[seed]) for seed in sorted(scores)},
     )
 
@@ -115,13 +125,19 @@ def markdown_comparisons(comparisons: Sequence[RunComparison]) -> str:
     unit = METRICS[first.metric].unit
     header = [
         "config", "model", "scenario", "runs", "failed", f"{first.metric} mean ± 95 % CI [{unit}]",
-        f"IQM [{unit}]", f"P(better than {first.baseline})",
+        f"IQM [{unit}]", f"P(better than {first.baseline})", f"change vs {first.baseline} ± 95 % CI",
     ]  # fmt: skip
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for c in comparisons:
         stat = _number(c.mean) if math.isnan(c.ci95) else f"{c.mean:.4g} ± {c.ci95:.2g}"
         cells = [c.config, c.model, c.scenario, str(c.runs), str(c.failed), stat, _number(c.iqm)]
         cells.append(_number(c.improvement))
+        if math.isnan(c.change):
+            cells.append("n/a")
+        elif math.isnan(c.change_ci95):
+            cells.append(f"{100 * c.change:+.1f} %")
+        else:
+            cells.append(f"{100 * c.change:+.1f} ± {100 * c.change_ci95:.1f} %")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
