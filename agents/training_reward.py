@@ -21,6 +21,12 @@ config sets to a comparator's mean squared action and mean absolute action chang
 ``control_energy / (duration * 4 * torque_limit^2)`` and ``chattering / torque_limit``), so
 ``w_u = 0.1`` costs 0.1 a step at the comparator's effort.
 
+That is ``form="log"``, the default. ``form="quadratic"`` replaces the tracking part by
+``max(0, 1 - ((e_p / s_p)^2 + (e_phi / s_phi)^2) / (e_0 / s_p)^2)``, whose mean over an episode
+falls with the mean squared error that an RMSE measures. Past ``s_p`` the log form is close to
+``2 log e_p``: it pays the same for shrinking an error by a given fraction at every size, as much
+for a small error as for a large one, which an RMSE does not.
+
 It lives agent-side (the residual wrappers apply it) rather than in the compiled kernel, which
 keeps the env's reward and its documented contract unchanged; evaluation never reads rewards.
 """
@@ -36,13 +42,17 @@ from numpy.typing import NDArray
 
 from mecanum_gym.specs import check_fields, check_real
 
-__all__ = ["TrackingReward"]
+__all__ = ["FORMS", "TrackingReward"]
+
+#: The forms of the tracking part.
+FORMS = ("log", "quadratic")
 
 
 @dataclass(frozen=True)
 class TrackingReward:
     """The training reward above, batched.
 
+    :param form: ``"log"`` or ``"quadratic"``, the tracking part above.
     :param position_scale: ``s_p``, m.
     :param heading_scale: ``s_phi``, rad.
     :param zero_error: ``e_0``, m: the position error at which the tracking part reaches 0.
@@ -50,10 +60,11 @@ class TrackingReward:
     :param effort_reference: ``u_ref``, the mean squared normalised torque that costs ``w_u``.
     :param rate_weight: ``w_du``.
     :param rate_reference: ``du_ref``, the mean absolute normalised torque change that costs ``w_du``.
-    :raises ValueError: a field that is not a finite number, a scale or reference <= 0, a weight < 0,
-        or ``zero_error <= position_scale``.
+    :raises ValueError: an unknown form, a field that is not a finite number, a scale or reference
+        <= 0, a weight < 0, or ``zero_error <= position_scale``.
     """
 
+    form: str = "log"
     position_scale: float = 0.002
     heading_scale: float = 0.01
     zero_error: float = 0.1
@@ -63,6 +74,8 @@ class TrackingReward:
     rate_reference: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.form not in FORMS:
+            raise ValueError(f"training_reward.form must be one of {FORMS}, got {self.form!r}")
         for name in ("position_scale", "heading_scale", "zero_error", "effort_reference", "rate_reference"):
             if check_real(getattr(self, name), f"training_reward.{name}") <= 0.0:
                 raise ValueError(f"training_reward.{name} must be > 0, got {getattr(self, name)!r}")
@@ -75,7 +88,8 @@ class TrackingReward:
                 f"({self.position_scale!r})"
             )
         for name in self.__dataclass_fields__:
-            object.__setattr__(self, name, float(getattr(self, name)))
+            if name != "form":
+                object.__setattr__(self, name, float(getattr(self, name)))
 
     @classmethod
     def from_dict(cls, values: Any) -> TrackingReward:
@@ -103,8 +117,11 @@ class TrackingReward:
         heading = (error[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
         shaped = (np.hypot(error[:, 0], error[:, 1]) / self.position_scale) ** 2
         shaped += (heading / self.heading_scale) ** 2
-        floor = math.log1p((self.zero_error / self.position_scale) ** 2)
-        tracking = np.maximum(0.0, 1.0 - np.log1p(shaped) / floor)
+        zero = (self.zero_error / self.position_scale) ** 2
+        if self.form == "log":
+            tracking = np.maximum(0.0, 1.0 - np.log1p(shaped) / math.log1p(zero))
+        else:
+            tracking = np.maximum(0.0, 1.0 - shaped / zero)
         applied = np.asarray(applied, dtype=np.float64)
         effort = np.mean(applied**2, axis=1) / self.effort_reference
         change = np.mean(np.abs(applied - np.asarray(previous, dtype=np.float64)), axis=1)

@@ -81,21 +81,27 @@ def reward_by_hand(reward: TrackingReward, pose: Any, reference: Any, applied: A
     dx, dy = reference[0] - pose[0], reference[1] - pose[1]
     dphi = math.remainder(reference[2] - pose[2], 2 * math.pi)
     shaped = (dx * dx + dy * dy) / reward.position_scale**2 + dphi**2 / reward.heading_scale**2
-    tracking = max(
-        0.0, 1 - math.log(1 + shaped) / math.log(1 + (reward.zero_error / reward.position_scale) ** 2)
-    )
+    zero = (reward.zero_error / reward.position_scale) ** 2
+    if reward.form == "log":
+        tracking = max(0.0, 1 - math.log(1 + shaped) / math.log(1 + zero))
+    else:
+        tracking = max(0.0, 1 - shaped / zero)
     effort = sum(a * a for a in applied) / 4 / reward.effort_reference
     rate = 0.0 if previous is None else sum(abs(a - b) for a, b in zip(applied, previous, strict=True)) / 4
     return tracking - reward.effort_weight * effort - reward.rate_weight * rate / reward.rate_reference
 
 
-def test_training_reward_values() -> None:
-    reward = TrackingReward(effort_weight=0.1, effort_reference=0.25, rate_weight=0.2, rate_reference=0.05)
+@pytest.mark.parametrize("form", ["log", "quadratic"])
+def test_training_reward_values(form: str) -> None:
+    reward = TrackingReward(
+        form=form, effort_weight=0.1, effort_reference=0.25, rate_weight=0.2, rate_reference=0.05
+    )
     zero, none = np.zeros((1, 3)), np.full((1, 4), np.nan)
     still = np.zeros((1, 4))
     assert reward(zero, zero, still, none)[0] == 1.0
     at_scale = reward(zero, np.array([[0.0, 0.002, 0.0]]), still, none)[0]
-    assert at_scale == pytest.approx(1 - math.log(2) / math.log(1 + 50**2), rel=1e-12)
+    expected = 1 - math.log(2) / math.log(1 + 50**2) if form == "log" else 1 - 1 / 50**2
+    assert at_scale == pytest.approx(expected, rel=1e-12)
     assert reward(zero, np.array([[0.3, 0.0, 0.0]]), still, none)[0] == 0.0  # beyond zero_error
     # At the reference effort, the effort term costs its weight; the rate term needs a previous step.
     half = np.full((1, 4), 0.5)
@@ -142,11 +148,28 @@ def test_wrapper_trains_on_the_training_reward_of_its_info() -> None:
         ({"effort_weight": "high"}, "effort_weight must be a real number"),
         ({"zero_error": 0.001}, "zero_error .* must be > position_scale"),
         ({"scale": 1.0}, "scale"),
+        ({"form": "cubic"}, "form must be one of"),
     ],
 )
 def test_training_reward_rejects_bad_fields(values: dict[str, Any], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         TrackingReward.from_dict(values)
+
+
+def test_the_quadratic_form_ranks_episodes_by_their_mean_squared_error() -> None:
+    # Two error sequences: the same mean log error, different mean squared errors. The log form
+    # cannot tell them apart; the quadratic form prefers the one with the smaller RMSE.
+    steady = np.full(2, 0.004)  # 4 mm throughout: RMSE 4 mm
+    mixed = np.array([0.002, 0.008])  # 2 mm then 8 mm: RMSE 5.8 mm
+    zero, still, none = np.zeros((2, 3)), np.zeros((2, 4)), np.full((2, 4), np.nan)
+
+    def mean_reward(form: str, errors: np.ndarray) -> float:
+        reward = TrackingReward(form=form, position_scale=1e-9, zero_error=0.1)
+        reference = np.column_stack([errors, np.zeros(2), np.zeros(2)])
+        return float(reward(zero, reference, still, none).mean())
+
+    assert mean_reward("log", steady) == pytest.approx(mean_reward("log", mixed), abs=1e-9)
+    assert mean_reward("quadratic", steady) > mean_reward("quadratic", mixed)
 
 
 def test_a_training_reward_needs_a_residual() -> None:
