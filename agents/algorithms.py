@@ -8,6 +8,8 @@ given as ``action_noise`` (TD3, SAC) is the standard deviation of Gaussian actio
 
 from __future__ import annotations
 
+import copy
+
 import inspect
 from collections.abc import Mapping
 from typing import Any
@@ -112,7 +114,8 @@ def make_model(
     :param verbose: SB3's verbosity.
     :raises ValueError: see :func:`check_hyperparameters`.
     """
-    hyperparameters = dict(hyperparameters or {})
+    # A deep copy: SB3 writes into the nested policy_kwargs (SAC and TD3 add use_sde).
+    hyperparameters = copy.deepcopy(dict(hyperparameters or {}))
     check_hyperparameters(name, hyperparameters)
     if hyperparameters.get("action_noise") is not None:
         size = spaces.flatdim(env.action_space)

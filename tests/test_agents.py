@@ -179,6 +179,17 @@ def test_zeroed_actor_outputs_exactly_zero(algorithm: str) -> None:
     assert np.abs(fresh.predict(obs, deterministic=True)[0]).max() > 0.0
 
 
+@pytest.mark.parametrize("algorithm", ["sac", "td3", "ppo"])
+def test_make_model_leaves_the_hyperparameters_it_is_given_unchanged(algorithm: str) -> None:
+    # SB3 writes into policy_kwargs (SAC and TD3 add use_sde); a config reused for a second
+    # model must not carry what the first one wrote.
+    venv = make_vec_env(lambda: MecanumTrackEnv(), n_envs=1)
+    hyperparameters = {"policy_kwargs": {"net_arch": [8]}}
+    make_model(algorithm, venv, hyperparameters, seed=0)
+    assert hyperparameters == {"policy_kwargs": {"net_arch": [8]}}
+    make_model(algorithm, venv, hyperparameters, seed=0)
+
+
 def test_zero_last_layer_rejects_another_algorithm() -> None:
     with pytest.raises(ValueError, match="no zero initialisation"):
         zero_last_layer(object())  # type: ignore[arg-type]
