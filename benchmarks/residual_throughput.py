@@ -11,7 +11,8 @@ episodes of the ``randomized`` scenario):
 - training end to end: ``train.train.train`` run on a shipped config with ``vec_env: native`` and
   ``vec_env: dummy`` (and the config exactly as shipped), with the time split into collecting
   rollouts, the algorithm's updates, the periodic evaluations (which run inside the rollouts,
-  from a callback, and are counted apart) and the rest (set-up, checkpoints, saving).
+  from a callback, and are counted apart) and the rest (set-up, saving), each run after an
+  untimed warm-up, so that the process's one-time costs fall on none of them.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from agents.native_vec_env import make_native_vec_env
 from agents.policy import make_training_envs
 from benchmarks.env_throughput import ActionLoop
 from benchmarks.timing import ROOT, Report, Sample, interleaved
-from train.train import TrainConfig, load_config
+from train.train import EvaluationConfig, TrainConfig, load_config
 
 CONFIGS = ROOT / "train" / "configs"
 
@@ -149,6 +150,30 @@ def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
     return TrainConfig(**{**values, **changes, "hyperparameters": hyperparameters})
 
 
+#: Hyperparameters of the untimed warm-up runs: one short rollout (PPO), updates from the first
+#: step (SAC, TD3).
+_WARM_UP = {"ppo": {"n_steps": 64}, "sac": {"learning_starts": 0}, "td3": {"learning_starts": 0}}
+
+
+def warm_up(config: TrainConfig) -> None:
+    """Train ``config`` for a few steps, untimed, with one short evaluation episode.
+
+    The process's one-time costs (imports, among them torch's compiler stack that the first
+    optimizer loads; numba's cache; first calls) then fall on none of the timed runs, which share
+    the process; otherwise the first run pays them.
+    """
+    evaluation = EvaluationConfig(
+        every=config.evaluation.every, episodes=1, seed=config.evaluation.seed,
+        env={**config.evaluation_env, "duration": 0.2},
+    )  # fmt: skip
+    hyperparameters = _WARM_UP[config.algorithm]
+    timed_training(
+        with_changes(
+            config, timesteps=64 * config.n_envs, evaluation=evaluation, hyperparameters=hyperparameters
+        )
+    )
+
+
 def residual_training(
     report: Report,
     name: str,
@@ -158,14 +183,19 @@ def residual_training(
 ) -> None:
     """Train ``train/configs/<name>.yaml`` once per entry of ``runs`` (label: config changes).
 
-    Prints each run's env-steps per second and where its time went, then the speed-up of each
-    pair ``(a, b)`` of ``ratios``; ``target = (text, x)`` checks the first pair against ``x``.
+    Every run is warmed up first (:func:`warm_up`). Prints each run's env-steps per second and
+    where its time went, then the speed-up of each pair ``(a, b)`` of ``ratios`` and its bound
+    (Amdahl's): the speed-up if ``a`` spent no time outside the algorithm's updates, which cost
+    the same per sample on either path. ``target = (text, x)`` checks the first pair against ``x``.
     """
     config = load_config(CONFIGS / f"{name}.yaml")
-    rates, cpu_rates = {}, {}
-    for label, changes in runs.items():
-        run = with_changes(config, **changes)
+    plans = {label: with_changes(config, **changes) for label, changes in runs.items()}
+    for run in plans.values():
+        warm_up(run)
+    rates, cpu_rates, updates = {}, {}, {}
+    for label, run in plans.items():
         seconds = timed_training(run)
+        updates[label] = seconds["updates"] / run.timesteps
         rates[label] = run.timesteps / seconds["total"]
         cpu_rates[label] = run.timesteps / seconds["cpu"]
         parts = ", ".join(
@@ -180,6 +210,7 @@ def residual_training(
             f"{name}: ratio {a} / {b}",
             f"{rates[a] / rates[b]:.2f}x (per CPU second: {cpu_rates[a] / cpu_rates[b]:.2f}x)",
         )
+        report.line("", f"bound if {a} did nothing but its updates: {1 / updates[a] / rates[b]:.2f}x")
     if target is not None:
         a, b = ratios[0]
         ratio = rates[a] / rates[b]
