@@ -9,7 +9,6 @@ given as ``action_noise`` (TD3, SAC) is the standard deviation of Gaussian actio
 from __future__ import annotations
 
 import copy
-
 import inspect
 from collections.abc import Mapping
 from typing import Any
