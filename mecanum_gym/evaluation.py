@@ -190,6 +190,8 @@ def _run(
     for key in RECORD_FIELDS:
         records[key][:, 0] = info[key]
     active = np.ones(n, dtype=bool)
+    # The rows recorded at this step: every row (a slice, which copies no data) until one ends.
+    rows: slice | NDArray[np.bool_] = slice(None)
     episode_start = np.ones(n, dtype=bool)
     ended = np.zeros(n, dtype=bool)
     state: Any = None
@@ -201,15 +203,17 @@ def _run(
         if actions.shape != (n, 4):
             raise ValueError(f"policy.predict returned actions of shape {actions.shape}, expected ({n}, 4)")
         # Rows already over are autoreset by this step; what they are given does not matter.
-        actions = np.where(active[:, None], actions, 0.0)
+        actions = np.where(active[:, None], actions, 0.0) if rows is active else actions
         obs, _, terminated, truncated, info = env.step(actions)
         episode_start = ended  # the rows that ended at the previous step restarted in this one
         for key in RECORD_FIELDS:
-            records[key][active, step] = info[key][active]
-        records["length"][active] = step + 1
+            records[key][rows, step] = info[key][rows]
+        records["length"][rows] = step + 1
         records["terminated"] |= active & terminated
         ended = terminated | truncated
-        active &= ~ended
-        if not active.any():
-            break
+        if ended.any():
+            active &= ~ended
+            rows = active
+            if not active.any():
+                break
     return records, robots
