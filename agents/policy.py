@@ -24,11 +24,10 @@ import torch
 from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.policies import ActorCriticPolicy, BaseModel
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
+from agents.actor import Layer, actor_layers, run_layers
 from agents.algorithms import algorithm_class
 from agents.history import ObservationHistory, check_history
 from agents.native_vec_env import make_native_vec_env
@@ -276,6 +275,9 @@ class LearnedPolicy:
             self.composition = ResidualComposition(
                 base, residual.scale, residual.observe_base, residual.history
             )
+        self._layers_of: object = None  # the policy object whose actor layers _layers lists
+        self._layers: list[Layer] | None = None
+        self._device = torch.device("cpu")
 
     def predict(
         self,
@@ -310,27 +312,22 @@ class LearnedPolicy:
         """``model.predict(agent_obs, deterministic=deterministic)[0]`` for a batch, bit for bit.
 
         SB3's ``predict`` switches the network to evaluation mode at every call, which walks all
-        its modules, and PPO's builds the action distribution to take its mode; on a small batch
-        each costs more than the network itself. Here the mode is switched only when the network
-        is in training mode, and a deterministic PPO action is read from the action net. The
-        rest is ``predict``'s: no gradients, then clipping (or unscaling a squashed output) to
-        the action space.
+        its modules, and builds the action distribution to take its mode; on a small batch each
+        costs more than the network itself. Here the mode is switched only when the network is in
+        training mode, and a deterministic action is the chain of the actor's layers
+        (:func:`agents.actor.actor_layers`, listed once per policy object, with its device). The rest is
+        ``predict``'s: no gradients, then clipping (or unscaling a squashed output) to the
+        action space.
         """
         policy = self.model.policy
+        if policy is not self._layers_of:
+            self._layers_of, self._layers, self._device = policy, actor_layers(policy), policy.device
         if policy.training:
             policy.set_training_mode(False)
-        with torch.no_grad():
-            obs = torch.as_tensor(agent_obs, device=policy.device)
-            if (
-                deterministic
-                and isinstance(policy, ActorCriticPolicy)
-                and isinstance(policy.action_dist, DiagGaussianDistribution)
-            ):
-                # The mode of PPO's diagonal Gaussian is its mean, the action net's output.
-                # The actor's features alone: ActorCriticPolicy's own extract_features returns the
-                # actor's and the critic's when they have separate extractors.
-                features = BaseModel.extract_features(policy, obs, policy.pi_features_extractor)
-                tensor = policy.action_net(policy.mlp_extractor.forward_actor(features))
+        with torch.inference_mode():
+            obs = torch.as_tensor(agent_obs, device=self._device)
+            if deterministic and self._layers is not None:
+                tensor = run_layers(self._layers, obs)
             else:
                 tensor = policy._predict(obs, deterministic)
         action = tensor.cpu().numpy().reshape((-1, *self.spec.action_shape))

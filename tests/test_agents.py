@@ -27,6 +27,7 @@ from agents import (
     save_policy,
     zero_last_layer,
 )
+from agents.actor import actor_layers, run_layers
 from agents.residual import extended_observation_space
 from mecanum_gym.env import MecanumTrackEnv
 
@@ -270,6 +271,34 @@ def test_pure_policy_round_trip(algorithm: str, tmp_path: Path) -> None:
     stochastic = [policy.predict(obs, deterministic=False)[0] for _ in range(2)]
     assert np.array_equal(*stochastic) == (algorithm == "td3")  # TD3's actor has no noise of its own
     assert np.abs(stochastic[0]).max() <= 1.0
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "hyperparameters", "chained"),
+    [
+        ("ppo", {}, True),
+        ("sac", {}, True),
+        ("td3", {}, True),
+        ("ppo", {"use_sde": True}, False),  # PPO's gSDE distribution
+        ("sac", {"use_sde": True}, False),
+    ],
+)
+def test_actor_layers_give_the_deterministic_action(
+    algorithm: str, hyperparameters: dict[str, Any], chained: bool
+) -> None:
+    venv = make_vec_env(lambda: MecanumTrackEnv(**ENV), n_envs=1, seed=0)
+    model = make_model(algorithm, venv, {"policy_kwargs": {"net_arch": [16, 8]}, **hyperparameters}, seed=0)
+    layers = actor_layers(model.policy)
+    assert (layers is not None) == chained
+    if layers is None:
+        return
+    obs = torch.as_tensor(3.0 * np.random.default_rng(4).normal(size=(7, 15)), dtype=torch.float64)
+    model.policy.set_training_mode(False)
+    with torch.no_grad():
+        expected = model.policy._predict(obs, deterministic=True)
+        got = run_layers(layers, obs)
+    assert_bitwise_equal(got.numpy(), expected.numpy(), "actions")
+    assert float(got.abs().max()) > 0.0
 
 
 def test_deterministic_ppo_policy_with_separate_actor_and_critic_extractors() -> None:

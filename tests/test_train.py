@@ -7,10 +7,14 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from stable_baselines3.common.vec_env import VecNormalize
 
 from agents import load_policy
+from agents.algorithms import make_model
+from agents.policy import PolicySpec, ResidualSpec, make_env, make_training_envs
 from mecanum_gym.evaluation import evaluate
-from train.train import TrainConfig, load_config, main, train
+from mecanum_gym.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
+from train.train import LOGGED_METRICS, TrainConfig, evaluate_model, load_config, main, train
 
 CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
 NAMES = ["residual_sac", "sac", "residual_td3", "td3", "residual_ppo", "ppo", "residual_ppo_s2r"]
@@ -273,3 +277,61 @@ def test_missing_config_or_checkpoint_is_named(tmp_path: Path, capsys: pytest.Ca
     ]
     assert main(args) == 2
     assert "no such checkpoint" in capsys.readouterr().err
+
+
+def sequential_evaluation(
+    model: Any, residual: ResidualSpec, env_kwargs: dict[str, Any], seeds: list[int]
+) -> tuple[dict[str, float], list[bool]]:
+    """The periodic evaluation computed another way: one ``ResidualWrapper`` env per seed, the envs
+    stepped one after the other, the residuals from SB3's ``model.predict`` on the batch of their
+    observations (normalised by the model's VecNormalize), each episode scored from its infos.
+
+    The network is called on every env's row until the last episode ends (an ended env's last
+    observation stands in), as the batched evaluation calls it on all its rows.
+
+    :returns: the means of :data:`LOGGED_METRICS` and whether each episode terminated.
+    """
+    envs = [make_env(env_kwargs, residual) for _ in seeds]
+    recorders = [EpisodeRecorder() for _ in seeds]
+    observations = []
+    for env, recorder, seed in zip(envs, recorders, seeds, strict=True):
+        obs, info = env.reset(seed=seed)
+        recorder.add(info)
+        observations.append(obs)
+    normalize = model.get_vec_normalize_env()
+    while not all(recorder.ended for recorder in recorders):
+        batch = np.stack(observations)
+        if normalize is not None:
+            batch = normalize.normalize_obs(batch)
+        residuals, _ = model.predict(batch, deterministic=True)
+        for i, (env, recorder) in enumerate(zip(envs, recorders, strict=True)):
+            if not recorder.ended:
+                observations[i], _, _, truncated, info = env.step(residuals[i])
+                recorder.add(info, truncated=truncated)
+    limit = envs[0].unwrapped.torque_limit
+    episodes = [episode_metrics(recorder, torque_limit=limit) for recorder in recorders]
+    summary = aggregate_metrics(episodes)
+    return {name: summary[name]["mean"] for name in LOGGED_METRICS}, [bool(m["terminated"]) for m in episodes]
+
+
+@pytest.mark.parametrize("algorithm", ["ppo", "sac", "td3"])
+def test_periodic_evaluation_equals_envs_stepped_one_after_the_other(algorithm: str) -> None:
+    residual = ResidualSpec(base="nnasmc", scale=0.2, observe_base=True)
+    # Random starts up to 0.42 m off the path against a 0.15 m bound: some episodes terminate
+    # (at the first step or later) while the others run to their end.
+    env_kwargs = {"scenario": "randomized", "duration": 2.0, "error_bound": 0.15}
+    seeds = [3, 6, 7, 8, 14, 19]
+    venv = make_training_envs(env_kwargs, residual, 2, seed=0)
+    if algorithm == "ppo":  # normalised observations, with statistics far from the identity
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+        rng = np.random.default_rng(0)
+        venv.obs_rms.mean = rng.normal(size=19)
+        venv.obs_rms.var = rng.uniform(0.5, 2.0, size=19)
+    model = make_model(algorithm, venv, {"policy_kwargs": {"net_arch": [16, 16]}}, seed=0)
+    model.policy.set_training_mode(True)  # as training leaves it between evaluations
+    spec = PolicySpec(algorithm, env_kwargs, residual, observation_shape=(19,))
+    got = evaluate_model(model, spec, env_kwargs, seeds)
+    expected, terminated = sequential_evaluation(model, residual, env_kwargs, seeds)
+    assert got == expected
+    assert any(terminated) and not all(terminated)
+    assert got["control_energy"] > 0.0
