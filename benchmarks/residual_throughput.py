@@ -218,13 +218,15 @@ def residual_training(
 
 
 def residual_ppo_and_sac(
-    report: Report, num_envs: int, ppo_timesteps: int, shipped_timesteps: int, sac_timesteps: int, quick: bool
+    report: Report, num_envs: int, ppo_timesteps: int, sac_timesteps: int, quick: bool
 ) -> None:
-    """Residual PPO and residual SAC trained end to end on both paths, and PPO as shipped today.
+    """Residual PPO and residual SAC trained end to end on both paths, and each as shipped today.
 
     PPO keeps its shipped hyperparameters (``quick``: rollouts of 32 steps per env instead of
     1024). SAC at ``num_envs`` envs does ``num_envs`` gradient steps where the shipped single env
-    does one, which keeps the shipped one gradient step per two transitions.
+    does one, which keeps the shipped one gradient step per two transitions. The runs of a config
+    all take the same number of steps, so that they evaluate and checkpoint as often per step:
+    the same work.
     """
     native, dummy = f"native, {num_envs} envs", f"DummyVecEnv, {num_envs} envs"
     ppo: dict[str, Any] = {"n_envs": num_envs, "timesteps": ppo_timesteps}
@@ -236,7 +238,7 @@ def residual_ppo_and_sac(
     plans: dict[str, tuple[dict[str, Any], tuple[str, dict[str, Any]], tuple[str, float] | None]] = {
         "residual_ppo": (
             ppo,
-            ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": shipped_timesteps}),
+            ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": ppo_timesteps}),
             ("residual PPO end to end >= 3x today's path", 3.0),
         ),
         "residual_sac": (sac, ("shipped config (DummyVecEnv, 1 env)", {"timesteps": sac_timesteps}), None),

@@ -57,8 +57,7 @@ class Settings:
     :param ppo_rollouts: PPO rollouts per run.
     :param ppo_rounds: parts in which the two PPO runs alternate.
     :param residual_envs: envs of the residual rollouts and trainings.
-    :param residual_ppo_timesteps: steps of each residual PPO run at ``residual_envs`` envs.
-    :param shipped_ppo_timesteps: steps of the residual PPO run as shipped (4 envs).
+    :param residual_ppo_timesteps: steps of each residual PPO run (as shipped, and at ``residual_envs`` envs).
     :param residual_sac_timesteps: steps of each residual SAC run.
     """
 
@@ -76,7 +75,6 @@ class Settings:
     ppo_rounds: int
     residual_envs: int
     residual_ppo_timesteps: int
-    shipped_ppo_timesteps: int
     residual_sac_timesteps: int
 
 
@@ -95,7 +93,6 @@ FULL = Settings(
     ppo_rounds=6,
     residual_envs=64,
     residual_ppo_timesteps=131_072,
-    shipped_ppo_timesteps=40_960,
     residual_sac_timesteps=15_000,
 )
 QUICK = Settings(
@@ -113,7 +110,6 @@ QUICK = Settings(
     ppo_rounds=2,
     residual_envs=64,
     residual_ppo_timesteps=4096,
-    shipped_ppo_timesteps=4096,
     residual_sac_timesteps=6280,
 )
 
@@ -167,7 +163,6 @@ def main(argv: list[str] | None = None) -> None:
             r,
             s.residual_envs,
             s.residual_ppo_timesteps,
-            s.shipped_ppo_timesteps,
             s.residual_sac_timesteps,
             quick=s is QUICK,
         ),
