@@ -77,47 +77,49 @@ def residual_rollout(report: Report, num_envs: int, repeats: int, seconds: float
     )
 
 
+PHASES = ("rollouts", "updates", "evaluations")
+
+
 @contextmanager
-def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
-    """Seconds spent in the algorithm's ``collect_rollouts`` and ``train`` and in the evaluations.
+def phase_clock(algorithm: str) -> Iterator[tuple[dict[str, float], dict[str, float]]]:
+    """Wall and CPU seconds spent in the algorithm's ``collect_rollouts`` and ``train`` and in the
+    evaluations (one dict of :data:`PHASES` each).
 
     Evaluations called from within a rollout (the periodic ones, from a callback) are taken out
     of its time. The methods are wrapped on the algorithm's class for the duration.
     """
     cls = algorithm_class(algorithm)
     assert issubclass(cls, (OnPolicyAlgorithm, OffPolicyAlgorithm))  # SAC, TD3 and PPO
-    seconds = {"rollouts": 0.0, "updates": 0.0, "evaluations": 0.0}
-    inside = {"rollout": False}
+    wall = dict.fromkeys(PHASES, 0.0)
+    cpu = dict.fromkeys(PHASES, 0.0)
     originals = {name: cls.__dict__.get(name) for name in ("collect_rollouts", "train")}
     collect, update, evaluate = cls.collect_rollouts, cls.train, training.evaluate_model
 
-    def timed_collect(self: Any, *args: Any, **kwargs: Any) -> Any:
-        start, before = time.perf_counter(), seconds["evaluations"]
-        inside["rollout"] = True
+    def timed(phase: str, function: Any, *args: Any, **kwargs: Any) -> Any:
+        start, start_cpu = time.perf_counter(), time.process_time()
+        before, before_cpu = wall["evaluations"], cpu["evaluations"]
         try:
-            return collect(self, *args, **kwargs)
+            return function(*args, **kwargs)
         finally:
-            inside["rollout"] = False
-            seconds["rollouts"] += time.perf_counter() - start - (seconds["evaluations"] - before)
+            wall[phase] += time.perf_counter() - start
+            cpu[phase] += time.process_time() - start_cpu
+            if phase != "evaluations":  # the evaluations run inside, from a callback
+                wall[phase] -= wall["evaluations"] - before
+                cpu[phase] -= cpu["evaluations"] - before_cpu
+
+    def timed_collect(self: Any, *args: Any, **kwargs: Any) -> Any:
+        return timed("rollouts", collect, self, *args, **kwargs)
 
     def timed_update(self: Any, *args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return update(self, *args, **kwargs)
-        finally:
-            seconds["updates"] += time.perf_counter() - start
+        return timed("updates", update, self, *args, **kwargs)
 
     def timed_evaluate(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return evaluate(*args, **kwargs)
-        finally:
-            seconds["evaluations"] += time.perf_counter() - start
+        return timed("evaluations", evaluate, *args, **kwargs)
 
     cls.collect_rollouts, cls.train = timed_collect, timed_update  # type: ignore[method-assign]
     training.evaluate_model = timed_evaluate
     try:
-        yield seconds
+        yield wall, cpu
     finally:
         training.evaluate_model = evaluate
         for name, original in originals.items():
@@ -127,20 +129,23 @@ def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
                 setattr(cls, name, original)
 
 
-def timed_training(config: TrainConfig) -> dict[str, float]:
-    """Train ``config`` into a temporary directory; wall seconds in total and per phase, and the
-    CPU seconds of the process (``cpu``), which another job on the machine inflates less.
+def timed_training(config: TrainConfig) -> tuple[dict[str, float], dict[str, float]]:
+    """Train ``config`` into a temporary directory; the wall and the CPU seconds of the process
+    (which another job on the machine inflates less), each in ``total``, per phase
+    (:data:`PHASES`) and in the rest (``other``: set-up, saving).
     """
     torch.set_num_threads(1)
     with (
         tempfile.TemporaryDirectory() as out,
-        phase_clock(config.algorithm) as seconds,
+        phase_clock(config.algorithm) as (wall, cpu),
         contextlib.redirect_stdout(io.StringIO()),  # SB3's training log
     ):
-        start, cpu = time.perf_counter(), time.process_time()
+        start, start_cpu = time.perf_counter(), time.process_time()
         training.train(config, Path(out) / "run", progress_bar=False)
-        total, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return {"total": total, **seconds, "other": total - sum(seconds.values()), "cpu": cpu}
+        wall["total"], cpu["total"] = time.perf_counter() - start, time.process_time() - start_cpu
+    for seconds in (wall, cpu):
+        seconds["other"] = seconds["total"] - sum(seconds[phase] for phase in PHASES)
+    return wall, cpu
 
 
 def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
@@ -192,25 +197,27 @@ def residual_training(
     plans = {label: with_changes(config, **changes) for label, changes in runs.items()}
     for run in plans.values():
         warm_up(run)
-    rates, cpu_rates, updates = {}, {}, {}
+    rates, cpu_rates, updates, cpu_updates = {}, {}, {}, {}
     for label, run in plans.items():
-        seconds = timed_training(run)
-        updates[label] = seconds["updates"] / run.timesteps
-        rates[label] = run.timesteps / seconds["total"]
-        cpu_rates[label] = run.timesteps / seconds["cpu"]
-        parts = ", ".join(
-            f"{phase} {seconds[phase]:.1f} s" for phase in ("rollouts", "updates", "evaluations", "other")
-        )
+        wall, cpu = timed_training(run)
+        rates[label], cpu_rates[label] = run.timesteps / wall["total"], run.timesteps / cpu["total"]
+        updates[label], cpu_updates[label] = wall["updates"] / run.timesteps, cpu["updates"] / run.timesteps
         report.line(
             f"{name}: {label}", f"{rates[label]:.0f} env-steps/s ({cpu_rates[label]:.0f} per CPU second)"
         )
-        report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} s: {parts}")
+        for kind, seconds in (("", wall), ("CPU ", cpu)):
+            parts = ", ".join(f"{phase} {seconds[phase]:.1f} s" for phase in (*PHASES, "other"))
+            report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} {kind}s: {parts}")
     for a, b in ratios:
         report.line(
             f"{name}: ratio {a} / {b}",
             f"{rates[a] / rates[b]:.2f}x (per CPU second: {cpu_rates[a] / cpu_rates[b]:.2f}x)",
         )
-        report.line("", f"bound if {a} did nothing but its updates: {1 / updates[a] / rates[b]:.2f}x")
+        report.line(
+            "",
+            f"bound if {a} did nothing but its updates: {1 / updates[a] / rates[b]:.2f}x "
+            f"(per CPU second: {1 / cpu_updates[a] / cpu_rates[b]:.2f}x)",
+        )
     if target is not None:
         a, b = ratios[0]
         ratio = rates[a] / rates[b]
