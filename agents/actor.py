@@ -6,7 +6,8 @@ On a small batch (the periodic evaluation steps 8 robots at a time), the distrib
 and torch's module-call bookkeeping cost more than the layers themselves. :func:`actor_layers`
 lists the layers that give the same action, and :func:`run_layers` applies them:
 
-- PPO (diagonal Gaussian): the actor's features extractor, ``mlp_extractor.policy_net`` and
+- PPO (diagonal Gaussian): the actor's features extractor (``pi_features_extractor``, which is
+  the shared one unless actor and critic have their own), ``mlp_extractor.policy_net`` and
   ``action_net``: the mode of the Gaussian is its mean;
 - SAC (squashed diagonal Gaussian, no gSDE): the actor's features extractor, ``latent_pi``,
   ``mu`` and ``tanh``: the mode of the squashed Gaussian is the tanh of its mean;

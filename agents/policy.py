@@ -315,8 +315,8 @@ class LearnedPolicy:
         its modules, and builds the action distribution to take its mode; on a small batch each
         costs more than the network itself. Here the mode is switched only when the network is in
         training mode, and a deterministic action is the chain of the actor's layers
-        (:func:`agents.actor.actor_layers`, listed once per policy object, with its device). The rest is
-        ``predict``'s: no gradients, then clipping (or unscaling a squashed output) to the
+        (:func:`agents.actor.actor_layers`, listed once per policy object, with its device). The
+        rest is ``predict``'s: no gradients, then clipping (or unscaling a squashed output) to the
         action space.
         """
         policy = self.model.policy
