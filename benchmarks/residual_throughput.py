@@ -11,7 +11,8 @@ episodes of the ``randomized`` scenario):
 - training end to end: ``train.train.train`` run on a shipped config with ``vec_env: native`` and
   ``vec_env: dummy`` (and the config exactly as shipped), with the time split into collecting
   rollouts, the algorithm's updates, the periodic evaluations (which run inside the rollouts,
-  from a callback, and are counted apart) and the rest (set-up, checkpoints, saving).
+  from a callback, and are counted apart) and the rest (set-up, saving), each run after an
+  untimed warm-up, so that the process's one-time costs fall on none of them.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from agents.native_vec_env import make_native_vec_env
 from agents.policy import make_training_envs
 from benchmarks.env_throughput import ActionLoop
 from benchmarks.timing import ROOT, Report, Sample, interleaved
-from train.train import TrainConfig, load_config
+from train.train import EvaluationConfig, TrainConfig, load_config
 
 CONFIGS = ROOT / "train" / "configs"
 
@@ -76,47 +77,49 @@ def residual_rollout(report: Report, num_envs: int, repeats: int, seconds: float
     )
 
 
+PHASES = ("rollouts", "updates", "evaluations")
+
+
 @contextmanager
-def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
-    """Seconds spent in the algorithm's ``collect_rollouts`` and ``train`` and in the evaluations.
+def phase_clock(algorithm: str) -> Iterator[tuple[dict[str, float], dict[str, float]]]:
+    """Wall and CPU seconds spent in the algorithm's ``collect_rollouts`` and ``train`` and in the
+    evaluations (one dict of :data:`PHASES` each).
 
     Evaluations called from within a rollout (the periodic ones, from a callback) are taken out
     of its time. The methods are wrapped on the algorithm's class for the duration.
     """
     cls = algorithm_class(algorithm)
     assert issubclass(cls, (OnPolicyAlgorithm, OffPolicyAlgorithm))  # SAC, TD3 and PPO
-    seconds = {"rollouts": 0.0, "updates": 0.0, "evaluations": 0.0}
-    inside = {"rollout": False}
+    wall = dict.fromkeys(PHASES, 0.0)
+    cpu = dict.fromkeys(PHASES, 0.0)
     originals = {name: cls.__dict__.get(name) for name in ("collect_rollouts", "train")}
     collect, update, evaluate = cls.collect_rollouts, cls.train, training.evaluate_model
 
-    def timed_collect(self: Any, *args: Any, **kwargs: Any) -> Any:
-        start, before = time.perf_counter(), seconds["evaluations"]
-        inside["rollout"] = True
+    def timed(phase: str, function: Any, *args: Any, **kwargs: Any) -> Any:
+        start, start_cpu = time.perf_counter(), time.process_time()
+        before, before_cpu = wall["evaluations"], cpu["evaluations"]
         try:
-            return collect(self, *args, **kwargs)
+            return function(*args, **kwargs)
         finally:
-            inside["rollout"] = False
-            seconds["rollouts"] += time.perf_counter() - start - (seconds["evaluations"] - before)
+            wall[phase] += time.perf_counter() - start
+            cpu[phase] += time.process_time() - start_cpu
+            if phase != "evaluations":  # the evaluations run inside, from a callback
+                wall[phase] -= wall["evaluations"] - before
+                cpu[phase] -= cpu["evaluations"] - before_cpu
+
+    def timed_collect(self: Any, *args: Any, **kwargs: Any) -> Any:
+        return timed("rollouts", collect, self, *args, **kwargs)
 
     def timed_update(self: Any, *args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return update(self, *args, **kwargs)
-        finally:
-            seconds["updates"] += time.perf_counter() - start
+        return timed("updates", update, self, *args, **kwargs)
 
     def timed_evaluate(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return evaluate(*args, **kwargs)
-        finally:
-            seconds["evaluations"] += time.perf_counter() - start
+        return timed("evaluations", evaluate, *args, **kwargs)
 
     cls.collect_rollouts, cls.train = timed_collect, timed_update  # type: ignore[method-assign]
     training.evaluate_model = timed_evaluate
     try:
-        yield seconds
+        yield wall, cpu
     finally:
         training.evaluate_model = evaluate
         for name, original in originals.items():
@@ -126,20 +129,23 @@ def phase_clock(algorithm: str) -> Iterator[dict[str, float]]:
                 setattr(cls, name, original)
 
 
-def timed_training(config: TrainConfig) -> dict[str, float]:
-    """Train ``config`` into a temporary directory; wall seconds in total and per phase, and the
-    CPU seconds of the process (``cpu``), which another job on the machine inflates less.
+def timed_training(config: TrainConfig) -> tuple[dict[str, float], dict[str, float]]:
+    """Train ``config`` into a temporary directory; the wall and the CPU seconds of the process
+    (which another job on the machine inflates less), each in ``total``, per phase
+    (:data:`PHASES`) and in the rest (``other``: set-up, saving).
     """
     torch.set_num_threads(1)
     with (
         tempfile.TemporaryDirectory() as out,
-        phase_clock(config.algorithm) as seconds,
+        phase_clock(config.algorithm) as (wall, cpu),
         contextlib.redirect_stdout(io.StringIO()),  # SB3's training log
     ):
-        start, cpu = time.perf_counter(), time.process_time()
+        start, start_cpu = time.perf_counter(), time.process_time()
         training.train(config, Path(out) / "run", progress_bar=False)
-        total, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return {"total": total, **seconds, "other": total - sum(seconds.values()), "cpu": cpu}
+        wall["total"], cpu["total"] = time.perf_counter() - start, time.process_time() - start_cpu
+    for seconds in (wall, cpu):
+        seconds["other"] = seconds["total"] - sum(seconds[phase] for phase in PHASES)
+    return wall, cpu
 
 
 def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
@@ -147,6 +153,30 @@ def with_changes(config: TrainConfig, **changes: Any) -> TrainConfig:
     values = {f.name: getattr(config, f.name) for f in fields(config)}
     hyperparameters = {**config.hyperparameters, **changes.pop("hyperparameters", {})}
     return TrainConfig(**{**values, **changes, "hyperparameters": hyperparameters})
+
+
+#: Hyperparameters of the untimed warm-up runs: one short rollout (PPO), updates from the first
+#: step (SAC, TD3).
+_WARM_UP = {"ppo": {"n_steps": 64}, "sac": {"learning_starts": 0}, "td3": {"learning_starts": 0}}
+
+
+def warm_up(config: TrainConfig) -> None:
+    """Train ``config`` for a few steps, untimed, with one short evaluation episode.
+
+    The process's one-time costs (imports, among them torch's compiler stack that the first
+    optimizer loads; numba's cache; first calls) then fall on none of the timed runs, which share
+    the process; otherwise the first run pays them.
+    """
+    evaluation = EvaluationConfig(
+        every=config.evaluation.every, episodes=1, seed=config.evaluation.seed,
+        env={**config.evaluation_env, "duration": 0.2},
+    )  # fmt: skip
+    hyperparameters = _WARM_UP[config.algorithm]
+    timed_training(
+        with_changes(
+            config, timesteps=64 * config.n_envs, evaluation=evaluation, hyperparameters=hyperparameters
+        )
+    )
 
 
 def residual_training(
@@ -158,27 +188,35 @@ def residual_training(
 ) -> None:
     """Train ``train/configs/<name>.yaml`` once per entry of ``runs`` (label: config changes).
 
-    Prints each run's env-steps per second and where its time went, then the speed-up of each
-    pair ``(a, b)`` of ``ratios``; ``target = (text, x)`` checks the first pair against ``x``.
+    Every run is warmed up first (:func:`warm_up`). Prints each run's env-steps per second and
+    where its time went, then the speed-up of each pair ``(a, b)`` of ``ratios`` and its bound
+    (Amdahl's): the speed-up if ``a`` spent no time outside the algorithm's updates, which cost
+    the same per sample on either path. ``target = (text, x)`` checks the first pair against ``x``.
     """
     config = load_config(CONFIGS / f"{name}.yaml")
-    rates, cpu_rates = {}, {}
-    for label, changes in runs.items():
-        run = with_changes(config, **changes)
-        seconds = timed_training(run)
-        rates[label] = run.timesteps / seconds["total"]
-        cpu_rates[label] = run.timesteps / seconds["cpu"]
-        parts = ", ".join(
-            f"{phase} {seconds[phase]:.1f} s" for phase in ("rollouts", "updates", "evaluations", "other")
-        )
+    plans = {label: with_changes(config, **changes) for label, changes in runs.items()}
+    for run in plans.values():
+        warm_up(run)
+    rates, cpu_rates, updates, cpu_updates = {}, {}, {}, {}
+    for label, run in plans.items():
+        wall, cpu = timed_training(run)
+        rates[label], cpu_rates[label] = run.timesteps / wall["total"], run.timesteps / cpu["total"]
+        updates[label], cpu_updates[label] = wall["updates"] / run.timesteps, cpu["updates"] / run.timesteps
         report.line(
             f"{name}: {label}", f"{rates[label]:.0f} env-steps/s ({cpu_rates[label]:.0f} per CPU second)"
         )
-        report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} s: {parts}")
+        for kind, seconds in (("", wall), ("CPU ", cpu)):
+            parts = ", ".join(f"{phase} {seconds[phase]:.1f} s" for phase in (*PHASES, "other"))
+            report.line("", f"{run.timesteps} steps in {seconds['total']:.1f} {kind}s: {parts}")
     for a, b in ratios:
         report.line(
             f"{name}: ratio {a} / {b}",
             f"{rates[a] / rates[b]:.2f}x (per CPU second: {cpu_rates[a] / cpu_rates[b]:.2f}x)",
+        )
+        report.line(
+            "",
+            f"bound if {a} did nothing but its updates: {1 / updates[a] / rates[b]:.2f}x "
+            f"(per CPU second: {1 / cpu_updates[a] / cpu_rates[b]:.2f}x)",
         )
     if target is not None:
         a, b = ratios[0]
@@ -187,13 +225,15 @@ def residual_training(
 
 
 def residual_ppo_and_sac(
-    report: Report, num_envs: int, ppo_timesteps: int, shipped_timesteps: int, sac_timesteps: int, quick: bool
+    report: Report, num_envs: int, ppo_timesteps: int, sac_timesteps: int, quick: bool
 ) -> None:
-    """Residual PPO and residual SAC trained end to end on both paths, and PPO as shipped today.
+    """Residual PPO and residual SAC trained end to end on both paths, and each as shipped today.
 
     PPO keeps its shipped hyperparameters (``quick``: rollouts of 32 steps per env instead of
     1024). SAC at ``num_envs`` envs does ``num_envs`` gradient steps where the shipped single env
-    does one, which keeps the shipped one gradient step per two transitions.
+    does one, which keeps the shipped one gradient step per two transitions. The runs of a config
+    all take the same number of steps, so that they evaluate and checkpoint as often per step:
+    the same work.
     """
     native, dummy = f"native, {num_envs} envs", f"DummyVecEnv, {num_envs} envs"
     ppo: dict[str, Any] = {"n_envs": num_envs, "timesteps": ppo_timesteps}
@@ -205,7 +245,7 @@ def residual_ppo_and_sac(
     plans: dict[str, tuple[dict[str, Any], tuple[str, dict[str, Any]], tuple[str, float] | None]] = {
         "residual_ppo": (
             ppo,
-            ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": shipped_timesteps}),
+            ("today: shipped config (DummyVecEnv, 4 envs)", {"timesteps": ppo_timesteps}),
             ("residual PPO end to end >= 3x today's path", 3.0),
         ),
         "residual_sac": (sac, ("shipped config (DummyVecEnv, 1 env)", {"timesteps": sac_timesteps}), None),
