@@ -1,13 +1,21 @@
-"""The slip model: its integrator's accuracy and cost against its tolerance, and the vector env's speed.
+"""The slip model: its integrator's accuracy and cost against its step count, and the vector env's speed.
 
 ``python -m benchmarks.traction [--quick]`` prints both; ``python -m benchmarks.run_all --only
 traction`` runs the same as a section.
 
-Accuracy: one robot on the ``slippery`` floor (friction coefficient 0.4) driven for 2 s by held
-random torques of up to the torque limit (30 N m, three times what the floor can take: the
-wheels slide, stick and reverse every control period, the hardest case), solved at each
-``slip_tolerance`` and compared with the same equations solved at ``slip_tolerance = 1e-10``.
-Cost is the wall time per control step of that loop, beside the rigid ``newton_euler`` robot's.
+Accuracy, against the same equations with :data:`REFERENCE_SUBSTEPS` steps per control period
+(0.0098 ms, a fine-step solution of the first-order method):
+
+- open loop, the hardest case: one robot on the ``slippery`` floor (friction coefficient 0.4)
+  driven for 2 s by held random torques of up to the torque limit (30 N m, three times what the
+  floor can take: the wheels slide, stick and reverse every control period);
+- closed loop: the ``slippery`` episode of seed 0 under PID (30 s; it slides at the start and
+  recovers). SMC and NNASMC are left out: on this floor they keep the wheels in a slip limit
+  cycle whose phase any change of the integration moves.
+
+Cost is the wall time per control step of the open loop, beside the rigid ``newton_euler``
+robot's (RK4, one step per period). The vector env's section compares ``slippery`` with
+``paper`` at the same N, interleaved.
 """
 
 from __future__ import annotations
@@ -17,20 +25,24 @@ import time
 
 import numpy as np
 
+import baselines
 from benchmarks.env_throughput import compare_scenarios
 from benchmarks.timing import Report
 from mecanum_gym import layout
+from mecanum_gym.env import MecanumTrackEnv
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
 
-TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
-REFERENCE_TOLERANCE = 1e-10
+SUBSTEPS = (1, 2, 4, 8, 16)
+REFERENCE_SUBSTEPS = 1024
+POSE = slice(layout.S_POSE, layout.S_POSE + 2)
+WHEELS = slice(layout.S_WHEEL_SPEED, layout.S_WHEEL_SPEED + 4)
 
 
-def open_loop(tolerance: float, actions: np.ndarray, **scenario: object) -> tuple[np.ndarray, float]:
+def open_loop(substeps: int, actions: np.ndarray, **scenario: object) -> tuple[np.ndarray, float]:
     """The states after each action and the wall time per step, s."""
     sc = make_scenario("slippery", **scenario)
-    sim = BatchSimulator(sc, SimulationConfig(slip_tolerance=tolerance), 1)
+    sim = BatchSimulator(sc, SimulationConfig(slip_substeps=substeps), 1)
     sim.load([0], [sc.draw(np.random.default_rng(0))])
     sim.step(np.zeros((1, 4)))  # compiles
     sim.load([0], [sc.draw(np.random.default_rng(0))])
@@ -42,32 +54,49 @@ def open_loop(tolerance: float, actions: np.ndarray, **scenario: object) -> tupl
     return np.array(states), (time.perf_counter() - start) / len(actions)
 
 
+def pid_episode(substeps: int) -> np.ndarray:
+    """The poses of the ``slippery`` episode of seed 0 under PID."""
+    env = MecanumTrackEnv(scenario="slippery", slip_substeps=substeps)
+    policy = baselines.make("pid", env)
+    obs, info = env.reset(seed=0)
+    poses, start, done = [info["pose"]], True, False
+    while not done:
+        action, _ = policy.predict(obs[None], episode_start=np.array([start]))
+        start = False
+        obs, _, terminated, truncated, info = env.step(action[0])
+        poses.append(info["pose"])
+        done = terminated or truncated
+    return np.array(poses)
+
+
 def integrator_accuracy(report: Report, steps: int = 200) -> None:
-    """Position and wheel-speed errors and cost of adaptive ROS2 at each tolerance."""
+    """Position and wheel-speed errors and cost of the semi-implicit Euler steps at each count."""
     actions = np.random.default_rng(1).uniform(-1.0, 1.0, (steps, 4))
     floor = {"traction": {"friction_coefficient": 0.4}}
-    reference, _ = open_loop(REFERENCE_TOLERANCE, actions, **floor)
-    _, rigid_cost = open_loop(1e-5, actions, dynamics="newton_euler", traction=None)
-    pose = slice(layout.S_POSE, layout.S_POSE + 2)
-    wheels = slice(layout.S_WHEEL_SPEED, layout.S_WHEEL_SPEED + 4)
+    reference, _ = open_loop(REFERENCE_SUBSTEPS, actions, **floor)
+    closed_reference = pid_episode(REFERENCE_SUBSTEPS)
+    _, rigid_cost = open_loop(1, actions, dynamics="newton_euler", traction=None)
     report.line("newton_euler (rigid, RK4), time per step", f"{rigid_cost * 1e6:.1f} us")
-    for tol in TOLERANCES:
-        states, cost = open_loop(tol, actions, **floor)
-        position = np.hypot(*(states[:, pose] - reference[:, pose]).T).max()
-        speed = np.abs(states[:, wheels] - reference[:, wheels]).max()
+    for substeps in SUBSTEPS:
+        states, cost = open_loop(substeps, actions, **floor)
+        position = np.hypot(*(states[:, POSE] - reference[:, POSE]).T).max()
+        speed = np.abs(states[:, WHEELS] - reference[:, WHEELS]).max()
+        closed = pid_episode(substeps)
+        closed_gap = np.hypot(*(closed[:, :2] - closed_reference[:, :2]).T).max()
         report.line(
-            f"slip_tolerance {tol:.0e}",
-            f"max position error {position * 1e3:.4f} mm, max wheel-speed error {speed:.2e} rad/s, "
-            f"{cost * 1e6:.1f} us/step ({cost / rigid_cost:.1f}x rigid)",
+            f"slip_substeps {substeps}",
+            f"open loop: max position error {position * 1e3:.3f} mm, max wheel-speed error "
+            f"{speed:.2e} rad/s, {cost * 1e6:.1f} us/step ({cost / rigid_cost:.1f}x rigid); "
+            f"PID episode: max position error {closed_gap * 1e3:.3f} mm",
         )
 
 
 def traction_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
     """The native vector env on ``slippery`` against ``paper`` (pre-drawn random actions)."""
     _, slip, _ = compare_scenarios(report, num_envs, repeats, seconds, "paper", "slippery", "slip model")
-    report.check(
-        f"slippery at N = {num_envs} >= 0.5M env-steps/s", f"{slip.median / 1e6:.2f}M/s", slip.median >= 5e5
-    )
+    if num_envs >= 16384:
+        target = f"slippery at N = {num_envs} >= 0.5M env-steps/s"
+        report.check(target, f"{slip.median / 1e6:.2f}M/s", slip.median >= 5e5)
 
 
 def traction(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
@@ -83,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="N = 1024 and fewer repetitions")
     args = parser.parse_args(argv)
     report = Report()
-    with report.section("Slip model: adaptive ROS2 and the vector env"):
+    with report.section("Slip model: semi-implicit Euler and the vector env"):
         if args.quick:
             traction(report, 1024, 3, 0.1)
         else:

@@ -4,7 +4,7 @@ Each effect is one small function reading the robot's plant row (layout ``P_*``)
 when its parameter is 0 (the rigid robot of the paper, bit for bit). The chain from the policy to
 the wheel is: command -> :func:`delayed_command` -> lag (the state ``S_MOTOR_TORQUE``, see
 :func:`actuator_derivative`) -> :func:`torque_speed_line` = the motor torque at the wheel; dry
-friction acts on the wheel as :func:`coulomb_step`, after each Runge-Kutta step.
+friction acts on the wheel as :func:`coulomb_step`, after each integrator step.
 """
 
 from __future__ import annotations
@@ -99,12 +99,13 @@ def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
     """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
 
     The new speeds ``w`` minimise ``(w - w*)^T M (w - w*) / 2 + h F_c sum_j |w_j|`` (``w*`` the speeds
-    before, ``M`` the inertia matrix): backward Euler of ``M dw/dt = -F_c sign(w)`` with the
-    set-valued sign at rest. A wheel whose other torques stay below ``F_c`` stops exactly and
-    stays at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of angular momentum and
-    does not reverse; the kinetic energy never rises (the step is the proximal map of a convex
-    function that is least at rest). Solved by coordinate descent with soft thresholding, exact
-    at convergence.
+    before, ``M`` the plant row's ``P_INERTIA``: the inertia matrix of the paper's model, ``I_w I``
+    for the slip model's free wheels, where one sweep is exact): backward Euler of ``M dw/dt =
+    -F_c sign(w)`` with the set-valued sign at rest. A wheel whose other torques stay below ``F_c``
+    stops exactly and stays at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of
+    angular momentum and does not reverse; the kinetic energy never rises (the step is the
+    proximal map of a convex function that is least at rest). Solved by coordinate descent with
+    soft thresholding, exact at convergence.
     """
     fc = plant[P_COULOMB]
     if fc <= 0.0:

@@ -15,19 +15,25 @@ The wheel speeds are integrated as ``J vdot``, so that they stay ``J v``.
 
 ``traction``: the body and four free wheels, coupled by the contact forces along the roller axes
 (:mod:`mecanum_gym.traction` has the equations and the friction curve). The contact is stiff
-(``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of 10 ms),
-so it is integrated by ROS2, the two-stage, second-order, L-stable Rosenbrock W-method of Verwer,
-Spee, Blom and Hundsdorfer (SIAM J. Sci. Comput. 20(4), 1999):
+(``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of 10 ms)
+and switches between sticking and sliding within a period. It is integrated by
+:func:`traction_euler_step`, a semi-implicit (IMEX) Euler step that treats the contact forces
+implicitly and the rest explicitly, the time stepping of rigid-body simulators with friction:
 
-    (I - g h A) k1 = f(t, y),   (I - g h A) k2 = f(t + h, y + h k1) - 2 k1,
-    y+ = y + h (3 k1 + k2) / 2,   g = 1 + 1/sqrt2,
+    y* = y + h (f(y) - B f_c(P y)),   y+ = y* + h B f_c(P y+),
 
-with an adaptive step (:func:`mecanum_gym.integrator.ros2_step`). As a W-method it keeps order
-2 with any matrix ``A``; here ``A`` is the exact Jacobian of the contact forces only (``B G P``:
-slip ``s = P y``, ``df/ds = G`` diagonal, ``B`` how the forces move body and wheels); the rest
-(viscous friction, actuator lag, velocity-product terms, pose) is explicit, as in Heun's method.
-``A`` has rank 4, so ``(I - g h A)`` is inverted by the Woodbury identity with one 4 x 4 solve of
-``I - g h K0 G``, ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per robot.
+``P`` the slip (``s = P y``), ``f_c`` the contact law (diagonal, per wheel) and ``B`` how the
+forces move body and wheels. Writing ``s+ = P y+``, that is four equations for the four slips,
+``s+ = P y* + h K0 f_c(s+)`` with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per
+robot, the stationarity condition of the strictly convex function
+
+    Phi(s) = (s - P y*)^T K0^-1 (s - P y*) / 2 + h sum_i mu N_i s_0 log cosh(s_i / s_0),
+
+so it has one solution, which :func:`solve_contact` finds by Newton's method with a line search
+on ``Phi``. The step is first order, stable at any ``h`` (backward Euler on the contact) and
+never adds energy through the contact: the kinetic energy changes by ``h f_c(s+) . s+`` minus a
+square from ``y*`` to ``y+``. The velocity-product terms are applied as the exact rotation of
+``(v_x, v_y)`` by ``-w_z h``, which keeps their power zero, as in the equations.
 
 Every model writes the rate of ``S_GROUND_IMPULSE``, the ground's force along each roller axis:
 the contact law under ``traction``, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R /
@@ -43,8 +49,12 @@ from numpy.typing import NDArray
 
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
+    DYNAMICS_TRACTION,
     P_CONTACT_GAIN,
+    P_CONTACT_GAIN_INV,
+    P_DYNAMICS,
     P_FRICTION,
+    P_INERTIA,
     P_LEVER,
     P_LOADS,
     P_MASS,
@@ -58,6 +68,7 @@ from mecanum_gym.layout import (
     S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
+    S_WHEEL_ANGLE,
     S_WHEEL_SPEED,
     S_X,
     S_Y,
@@ -67,23 +78,35 @@ from mecanum_gym.layout import (
 from mecanum_gym.robot import RobotParams, inverse_kinematics_matrix
 
 __all__ = [
-    "ROS2_GAMMA",
+    "CONTACT_ITERATIONS",
+    "CONTACT_TOLERANCE",
+    "STEP_SCRATCH",
     "encode_body",
-    "factor_contact",
     "ground_force_of_wheels",
     "newton_euler_derivative",
     "slip_velocity",
     "solve_contact",
     "traction_derivative",
+    "traction_euler_step",
 ]
 
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
-#: ``g`` of ROS2.
-ROS2_GAMMA = 1.0 + _SQRT1_2
+#: Newton iterations of :func:`solve_contact` at most, and the residual of the slip equations
+#: (m/s) below which it stops.
+CONTACT_ITERATIONS = 40
+CONTACT_TOLERANCE = 1e-10
+#: Scratch entries :func:`traction_euler_step` needs.
+STEP_SCRATCH = 60
+#: Halvings of the Newton step at most in the line search, and the Armijo constant.
+LINE_SEARCH_HALVINGS = 40
+ARMIJO = 1e-4
 _V = S_BODY_VELOCITY
 _W = S_WHEEL_SPEED
 
 _jit = njit(fastmath=False, nogil=True)
+#: The slip model's step and its contact solve, inlined into their callers (a call passes every
+#: array argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
 def encode_body(
@@ -93,7 +116,10 @@ def encode_body(
     slip_velocity_scale: float = 1.0,
     loads: NDArray[np.float64] | None = None,
 ) -> None:
-    """Write the body models' part of the plant row ``row`` (``P_MASS`` to ``P_CONTACT_GAIN``).
+    """Write the body models' part of the plant row ``row`` (``P_MASS`` to ``P_CONTACT_GAIN_INV``).
+
+    For a ``traction`` row (``P_DYNAMICS`` already set) ``P_INERTIA`` becomes ``I_w I``: the dry
+    friction acts on each wheel alone (:func:`~mecanum_gym.actuator.coulomb_step`).
 
     :param robot: the true robot.
     :param row: the plant row.
@@ -113,16 +139,20 @@ def encode_body(
     body_mass = np.diag([robot.mass, robot.mass, robot.yaw_inertia])
     row[P_RIGID_INV : P_RIGID_INV + 9] = np.linalg.inv(body_mass + robot.wheel_inertia * jac.T @ jac).ravel()
     gain = jac @ np.linalg.inv(body_mass) @ jac.T + np.eye(4) / robot.wheel_inertia
-    row[P_CONTACT_GAIN : P_CONTACT_GAIN + 16] = (0.5 * robot.wheel_radius**2 * gain).ravel()
+    gain *= 0.5 * robot.wheel_radius**2
+    row[P_CONTACT_GAIN : P_CONTACT_GAIN + 16] = gain.ravel()
+    row[P_CONTACT_GAIN_INV : P_CONTACT_GAIN_INV + 16] = np.linalg.inv(gain).ravel()
+    if row[P_DYNAMICS] == DYNAMICS_TRACTION:  # each wheel alone carries its dry friction
+        row[P_INERTIA : P_INERTIA + 16] = (robot.wheel_inertia * np.eye(4)).ravel()
 
 
-@_jit
+@_inline
 def _net_torque(j: int, u: np.ndarray, out: np.ndarray) -> float:
     """Wheel ``j``'s motor torque (already in ``out[S_IMPULSE:]``) minus disturbance plus dry friction."""
     return out[S_IMPULSE + j] - u[U_DISTURBANCE + j] + u[U_DRY_FRICTION + j]
 
 
-@_jit
+@_inline
 def slip_velocity(x: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis, m/s."""
     vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
@@ -132,7 +162,7 @@ def slip_velocity(x: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     out[3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
 
 
-@_jit
+@_inline
 def _pose_rates(x: np.ndarray, out: np.ndarray) -> None:
     """``out[pose] = Rot(phi) v``."""
     c, sn = math.cos(x[S_PHI]), math.sin(x[S_PHI])
@@ -181,7 +211,7 @@ def newton_euler_derivative(
     ground_force_of_wheels(x, u, plant, out)
 
 
-@_jit
+@_inline
 def _add_contact_response(force: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out += B force``: the accelerations that roller-axis forces ``force`` give body and wheels."""
     f1, f2, f3, f4 = force[0], force[1], force[2], force[3]
@@ -214,42 +244,161 @@ def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarra
     _pose_rates(x, out)
 
 
-@_jit
-def factor_contact(x: np.ndarray, plant: np.ndarray, gh: float, lu: np.ndarray, g: np.ndarray) -> None:
-    """LU factors of ``I - gh K0 G`` at state ``x`` into ``lu`` (4 x 4 row-major), ``G`` into ``g``.
+@_inline
+def _log_cosh_change(a: float, delta: float) -> float:
+    """``log cosh(a + delta) - log cosh(a)`` without cancellation, from ``tanh a``... given ``a``.
 
-    ``G = diag(df_i/ds_i) <= 0``, so every leading principal minor of the matrix is
-    ``det(I + gh |G|^(1/2) K0 |G|^(1/2))`` of a block of the symmetric positive definite ``K0``,
-    positive: no pivoting is needed.
+    ``log(cosh delta + tanh(a) sinh delta)``, written as ``log1p(2 sinh^2(delta / 2) + tanh(a) sinh
+    delta)`` for the small changes of Newton's last steps; directly beyond ``|delta| = 20``.
     """
-    slip_velocity(x, plant, g)
+    if abs(delta) > 20.0:
+        b, c = abs(a + delta), abs(a)
+        return b - c + math.log1p(math.exp(-2.0 * b)) - math.log1p(math.exp(-2.0 * c))
+    half = math.sinh(0.5 * delta)
+    return math.log1p(2.0 * half * half + math.tanh(a) * math.sinh(delta))
+
+
+@_inline
+def _contact_forces(s: np.ndarray, plant: np.ndarray, f: np.ndarray) -> None:
+    """``f = -mu N tanh(s / s_0)``: the contact forces at the slips ``s``."""
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    for j in range(4):
-        th = math.tanh(g[j] / scale)
-        g[j] = -mu * plant[P_LOADS + j] * (1.0 - th * th) / scale
     for i in range(4):
+        f[i] = -mu * plant[P_LOADS + i] * math.tanh(s[i] / scale)
+
+
+@_inline
+def _contact_residual(
+    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, g: np.ndarray, r: np.ndarray
+) -> float:
+    """From the forces ``f`` at the slips ``s``: their slopes ``g`` and ``r = s - c - h K0 f``; max ``|r_i|``.
+
+    ``g_i = -(mu N_i / s_0) (1 - tanh^2)``, with ``tanh = -f_i / (mu N_i)`` (0 where ``mu N_i = 0``).
+    """
+    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+    for i in range(4):
+        bound = mu * plant[P_LOADS + i]
+        g[i] = (f[i] * f[i] / bound - bound) / scale if bound > 0.0 else 0.0
+    largest = 0.0
+    for i in range(4):
+        acc = 0.0
         for j in range(4):
-            lu[4 * i + j] = (1.0 if i == j else 0.0) - gh * plant[P_CONTACT_GAIN + 4 * i + j] * g[j]
-    for p in range(4):
-        for i in range(p + 1, 4):
-            lu[4 * i + p] /= lu[5 * p]
-            for j in range(p + 1, 4):
-                lu[4 * i + j] -= lu[4 * i + p] * lu[4 * p + j]
+            acc += plant[P_CONTACT_GAIN + 4 * i + j] * f[j]
+        r[i] = s[i] - c[i] - h * acc
+        largest = max(largest, abs(r[i]))
+    return largest
 
 
-@_jit
+@_inline
 def solve_contact(
-    rhs: np.ndarray, plant: np.ndarray, gh: float, lu: np.ndarray, g: np.ndarray, z: np.ndarray
+    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, work: np.ndarray
 ) -> None:
-    """``rhs <- (I - gh B G P)^-1 rhs`` by Woodbury: ``rhs + gh B G (I - gh K0 G)^-1 P rhs``."""
-    slip_velocity(rhs, plant, z)  # z = P rhs
+    """``s`` <- the slips that solve ``s = c + h K0 f_c(s)``, ``f`` <- their forces, from the guess in ``s``.
+
+    ``f`` holds the forces at the guess on entry.
+    Newton's method on the residual ``r = s - c - h K0 f_c(s)``: the step ``d`` solves ``(I - h K0
+    G) d = -r`` with ``G = diag(df_c/ds) <= 0``. The full step is taken if it halves ``max |r_i|``;
+    otherwise ``d``, which is also Newton's step on ``Phi`` (gradient ``K0^-1 r``, Hessian ``K0^-1
+    (I - h K0 G)``) and so a descent direction of it, is halved until ``Phi`` falls by the Armijo
+    fraction of its slope (the fall computed as a sum of differences, exact to round-off however
+    small): the safeguard that makes the iteration converge from any guess. Stops when every
+    ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is needed: every leading principal
+    minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))`` of a block of the symmetric
+    positive definite ``K0``, positive. ``work`` holds at least 44 entries of scratch.
+    """
+    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+    gain, inverse = P_CONTACT_GAIN, P_CONTACT_GAIN_INV
+    lu, d, r, g = work[0:16], work[16:20], work[20:24], work[24:28]
+    trial, r1, f1, g1 = work[28:32], work[32:36], work[36:40], work[40:44]
+    largest = _contact_residual(c, h, plant, s, f, g, r)
+    for _ in range(CONTACT_ITERATIONS):
+        if largest <= CONTACT_TOLERANCE:
+            return
+        for i in range(4):
+            for j in range(4):
+                lu[4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * g[j]
+        for p in range(4):
+            for i in range(p + 1, 4):
+                lu[4 * i + p] /= lu[5 * p]
+                for j in range(p + 1, 4):
+                    lu[4 * i + j] -= lu[4 * i + p] * lu[4 * p + j]
+        for i in range(4):
+            d[i] = -r[i]
+            for j in range(i):
+                d[i] -= lu[4 * i + j] * d[j]
+        for i in range(3, -1, -1):
+            for j in range(i + 1, 4):
+                d[i] -= lu[4 * i + j] * d[j]
+            d[i] /= lu[5 * i]
+        for i in range(4):
+            trial[i] = s[i] + d[i]
+        _contact_forces(trial, plant, f1)
+        next_largest = _contact_residual(c, h, plant, trial, f1, g1, r1)
+        if next_largest <= 0.5 * largest:
+            for i in range(4):
+                s[i], f[i], g[i], r[i] = trial[i], f1[i], g1[i], r1[i]
+            largest = next_largest
+            continue
+        # Phi(s + a d) - Phi(s) = a (slope + h d.f) + a^2 d.K0^-1 d / 2 + h sum mu N s0 (log cosh change),
+        # slope = d.K0^-1 r < 0 (K0^-1 (s - c) = K0^-1 r + h f)
+        slope, curvature, along = 0.0, 0.0, 0.0
+        for i in range(4):
+            kr, kd = 0.0, 0.0
+            for j in range(4):
+                kr += plant[inverse + 4 * i + j] * r[j]
+                kd += plant[inverse + 4 * i + j] * d[j]
+            slope += kr * d[i]
+            curvature += kd * d[i]
+            along += d[i] * f[i]
+        step = 1.0
+        for _ in range(LINE_SEARCH_HALVINGS):
+            fall = step * (slope + h * along) + 0.5 * step * step * curvature
+            for i in range(4):
+                change = _log_cosh_change(s[i] / scale, step * d[i] / scale)
+                fall += h * mu * plant[P_LOADS + i] * scale * change
+            if fall <= ARMIJO * step * slope:
+                break
+            step *= 0.5
+        for i in range(4):
+            s[i] += step * d[i]
+        _contact_forces(s, plant, f)
+        largest = _contact_residual(c, h, plant, s, f, g, r)
+
+
+@_inline
+def traction_euler_step(
+    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray
+) -> None:
+    """One semi-implicit Euler step of the slip model (module docstring) of ``h`` from ``x``, in place.
+
+    ``rates`` is :func:`traction_derivative`'s ``dx/dt`` at ``x`` (with the actuator's part); its
+    contact forces, those at the start of the step, are replaced by the forces at its end, which
+    ``S_GROUND_IMPULSE`` integrates. Newton's method starts from the slips at the start of the
+    step. ``work`` holds at least :data:`STEP_SCRATCH` entries.
+    """
+    vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
+    start, force, slip, guess = work[44:48], work[48:52], work[52:56], work[56:60]
+    slip_velocity(x, plant, guess)
     for i in range(4):
-        for j in range(i):
-            z[i] -= lu[4 * i + j] * z[j]
-    for i in range(3, -1, -1):
-        for j in range(i + 1, 4):
-            z[i] -= lu[4 * i + j] * z[j]
-        z[i] /= lu[5 * i]
+        start[i] = rates[S_GROUND_IMPULSE + i]
+        force[i] = start[i]
+    for i in range(x.shape[0]):
+        x[i] += h * rates[i]
+    c, sn = math.cos(w * h), math.sin(w * h)  # the velocity products as the exact rotation
+    x[_V] += c * vx + sn * vy - vx - h * w * vy
+    x[_V + 1] += -sn * vx + c * vy - vy + h * w * vx
+    slip_velocity(x, plant, slip)
+    for i in range(4):  # P y* - h K0 f_start: the slips without the forces of the step
+        for j in range(4):
+            slip[i] -= h * plant[P_CONTACT_GAIN + 4 * i + j] * start[j]
+    solve_contact(slip, h, plant, guess, force, work)
     for i in range(4):
-        z[i] *= gh * g[i]
-    _add_contact_response(z, plant, rhs)
+        start[i] = h * (force[i] - start[i])
+        x[S_GROUND_IMPULSE + i] += start[i]
+    _add_contact_response(start, plant, x)
+    # the pose and the wheel angles by the trapezoid of the velocities at both ends of the step
+    x[S_PHI] += 0.5 * h * (x[_V + 2] - w)
+    for i in range(4):
+        x[S_WHEEL_ANGLE + i] += 0.5 * h * (x[_W + i] - rates[S_WHEEL_ANGLE + i])
+    c, sn = math.cos(x[S_PHI]), math.sin(x[S_PHI])
+    x[S_X] += 0.5 * h * (c * x[_V] - sn * x[_V + 1] - rates[S_X])
+    x[S_Y] += 0.5 * h * (sn * x[_V] + c * x[_V + 1] - rates[S_Y])

@@ -1,22 +1,20 @@
-"""The compiled integrators: classical fourth-order Runge-Kutta, and adaptive ROS2 for the slip model.
+"""The compiled integrators: classical fourth-order Runge-Kutta, and semi-implicit Euler for the slip model.
 
 The torque command is held over the period (zero-order hold). The time-varying disturbance is
 evaluated at the stage times, so a smooth disturbance keeps the fourth order; white noise is
 held over the control period. A physics step that contains a jump of the disturbance (a window
 edge, a square wave's switch) is split at the jump. The robot enters only through
 :func:`mecanum_gym.dynamics.derivative`, the state size and the dry friction (see
-:func:`step_piece`). The slip model's stiff contact is integrated by :func:`ros2_piece` instead
+:func:`step_piece`). The slip model's stiff contact is integrated by :func:`traction_piece` instead
 (the method is described in :mod:`mecanum_gym.body_dynamics`).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from mecanum_gym.actuator import coulomb_step
-from mecanum_gym.body_dynamics import ROS2_GAMMA, factor_contact, solve_contact
+from mecanum_gym.body_dynamics import STEP_SCRATCH, traction_euler_step
 from mecanum_gym.dynamics import derivative, paper_body_velocity
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
@@ -39,9 +37,10 @@ from mecanum_gym.layout import (
 )
 from mecanum_gym.signals import next_edge, smooth_disturbance
 
-#: Rows of the scratch array the integrator uses; its columns must hold a state and an input.
+#: Rows of the scratch array the integrator uses; its columns must hold a state, an input and the
+#: scratch of a slip-model step.
 WORK_ROWS = 11
-WORK_COLS = max(STATE_SIZE, INPUT_SIZE)
+WORK_COLS = max(STATE_SIZE, INPUT_SIZE, STEP_SCRATCH)
 
 _jit = njit(fastmath=False, nogil=True)
 #: Small functions on the RK4 path, inlined into their callers (a call passes every array
@@ -205,58 +204,7 @@ def step_piece(
 
 
 @_jit
-def ros2_step(
-    t: float,
-    x: np.ndarray,
-    u0: np.ndarray,
-    u1: np.ndarray,
-    h: float,
-    plant: np.ndarray,
-    tolerance: float,
-    out: np.ndarray,
-    work: np.ndarray,
-) -> float:
-    """One ROS2 step of the slip model from ``x`` at ``t`` over ``h`` into ``out``; returns its error norm.
-
-    ``u0`` and ``u1`` are the inputs (layout ``U_*``) at ``t`` and ``t + h``. The error is the
-    difference to the embedded first-order solution ``x + h k1``, ``h (k1 + k2) / 2``, filtered
-    through ``(I - g h A)^-1`` (Shampine's remedy: the embedded solution is not L-stable, and
-    unfiltered the difference would measure the decay of the stiff modes, not the error), as the
-    RMS over the state of ``error_i / (tolerance (1 + |x_i|))``: the step is good to ``tolerance``
-    when the norm is at most 1. ``work`` rows 0 to 3 are scratch.
-    """
-    n = STATE_SIZE
-    k1, k2 = work[0, :n], work[1, :n]
-    g, z, lu = work[2, :4], work[2, 4:8], work[3, :16]
-    gh = ROS2_GAMMA * h
-    derivative(t, x, u0, plant, k1)
-    factor_contact(x, plant, gh, lu, g)
-    solve_contact(k1, plant, gh, lu, g, z)
-    for i in range(n):
-        out[i] = x[i] + h * k1[i]
-    derivative(t + h, out, u1, plant, k2)
-    for i in range(n):
-        k2[i] -= 2.0 * k1[i]
-    solve_contact(k2, plant, gh, lu, g, z)
-    for i in range(n):
-        out[i] = x[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
-        k1[i] = 0.5 * h * (k1[i] + k2[i])
-    solve_contact(k1, plant, gh, lu, g, z)
-    err = 0.0
-    for i in range(n):
-        e = k1[i] / (tolerance * (1.0 + abs(x[i])))
-        err += e * e
-    return math.sqrt(err / n)
-
-
-#: Bounds of the step-size change per ROS2 step and the safety factor of the step-size control.
-ROS2_GROW, ROS2_SHRINK, ROS2_SAFETY = 4.0, 0.2, 0.9
-#: The shortest ROS2 step, as a fraction of the piece: there a step is taken whatever its error.
-ROS2_MIN_FRACTION = 1e-6
-
-
-@_jit
-def ros2_piece(
+def traction_piece(
     x: np.ndarray,
     u: np.ndarray,
     ta: float,
@@ -264,47 +212,31 @@ def ros2_piece(
     plant: np.ndarray,
     dist: np.ndarray,
     noise: np.ndarray,
-    tolerance: float,
+    substeps: int,
     work: np.ndarray,
 ) -> None:
-    """The slip model from ``ta`` to ``tb`` (a piece free of disturbance jumps) by adaptive ROS2 steps.
+    """The slip model from ``ta`` to ``tb`` (a piece free of disturbance jumps) in ``substeps`` steps.
 
-    The first step tries the whole piece; a step whose error norm exceeds 1 is retried shorter,
-    and every step proposes the next, ``h clip(0.9 / sqrt(err), 0.2, 4)`` (the estimate is of
-    order 2 in ``h``). The steps depend on the row alone, so a row's result does not depend on
-    its batch.
+    Each is :func:`~mecanum_gym.body_dynamics.traction_euler_step` (the contact forces implicit,
+    the rest explicit, with the disturbance at the step's start), followed by the dry friction's
+    implicit stop step :func:`~mecanum_gym.actuator.coulomb_step` on each wheel alone (the wheels
+    are their own degrees of freedom; Lie splitting, first order like the step).
     """
-    trial, u0, u1, d = work[4, :STATE_SIZE], work[5, :INPUT_SIZE], work[6, :INPUT_SIZE], work[7, :4]
-    zero = work[7, 4:8]
+    rates, inputs, d, zero = work[0], work[1, :INPUT_SIZE], work[2, :4], work[2, 4:8]
+    scratch = work[3]
     for j in range(4):
         zero[j] = 0.0
     mid = ta + 0.5 * (tb - ta)
-    smooth_disturbance(dist, ta, mid, d)
-    for j in range(4):
-        d[j] += noise[j]
-    _set_inputs(u, d, zero, u1)
-    length = tb - ta
-    h = length
-    t = ta
-    while t < tb:
-        t_end = tb if t + h >= tb else t + h
-        step = t_end - t
-        for i in range(INPUT_SIZE):
-            u0[i] = u1[i]
-        smooth_disturbance(dist, t_end, mid, d)
+    h = (tb - ta) / substeps
+    for k in range(substeps):
+        t = ta + (tb - ta) * (k / substeps)
+        smooth_disturbance(dist, t, mid, d)
         for j in range(4):
             d[j] += noise[j]
-        _set_inputs(u, d, zero, u1)
-        err = ros2_step(t, x, u0, u1, step, plant, tolerance, trial, work)
-        if err <= 1.0 or h <= ROS2_MIN_FRACTION * length:
-            for i in range(STATE_SIZE):
-                x[i] = trial[i]
-            t = t_end
-        else:
-            for i in range(INPUT_SIZE):
-                u1[i] = u0[i]
-        h = step * min(ROS2_GROW, max(ROS2_SHRINK, ROS2_SAFETY / math.sqrt(max(err, 1e-12))))
-        h = max(h, ROS2_MIN_FRACTION * length)
+        _set_inputs(u, d, zero, inputs)
+        derivative(t, x, inputs, plant, rates)
+        traction_euler_step(x, rates, h, plant, scratch)
+        coulomb_step(x, plant, h)
 
 
 @_jit
@@ -319,7 +251,7 @@ def integrate_control_period(
     noise: np.ndarray,
     mean_dist: np.ndarray,
     mean_windowed: np.ndarray,
-    slip_tolerance: float,
+    slip_substeps: int,
     work: np.ndarray,
 ) -> None:
     """Advance one robot's state ``x`` in place over control step ``step``.
@@ -328,9 +260,9 @@ def integrate_control_period(
     ``smooth_disturbance(t) + noise``. The mean disturbance over the period is written to
     ``mean_dist``, that of its deterministic terms to ``mean_windowed``; ``x[S_IMPULSE:]`` starts
     at 0, so it ends as the integral of the motor torques over the period, and so does
-    ``x[S_GROUND_IMPULSE:]`` for the ground's forces. The slip model takes adaptive ROS2 steps
-    good to ``slip_tolerance``. Step boundaries are
-    computed from the step index, so the end of one physics step is bit for bit the start of the
+    ``x[S_GROUND_IMPULSE:]`` for the ground's forces. The slip model takes ``slip_substeps``
+    steps of :func:`traction_piece` in each of the ``substeps`` physics steps. Step boundaries
+    are computed from the step index, so the end of one physics step is bit for bit the start of the
     next. ``work`` is scratch space, ``(WORK_ROWS, WORK_COLS)``.
     """
     stages = work[8:11, :4]
@@ -347,7 +279,7 @@ def integrate_control_period(
             te = next_edge(dist, ta, tb)
             disturbance_stages(dist, ta, te, noise, (te - ta) / dt, mean_dist, mean_windowed, stages)
             if slipping:
-                ros2_piece(x, u, ta, te, plant, dist, noise, slip_tolerance, work)
+                traction_piece(x, u, ta, te, plant, dist, noise, slip_substeps, work)
             else:
                 step_piece(x, u, ta, te, plant, stages, work)
             ta = te

@@ -29,7 +29,7 @@ from mecanum_gym.layout import (
     CFG_NOISE_WHEEL,
     CFG_POSITION_SCALE,
     CFG_RATE_WEIGHT,
-    CFG_SLIP_TOLERANCE,
+    CFG_SLIP_SUBSTEPS,
     CFG_SUBSTEPS,
     CFG_TORQUE_LIMIT,
     M_POSE,
@@ -254,7 +254,7 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
             noise,
             batch.mean_dist[i],
             batch.mean_windowed[i],
-            config[CFG_SLIP_TOLERANCE],
+            int(config[CFG_SLIP_SUBSTEPS]),
             work,
         )
         finite = True

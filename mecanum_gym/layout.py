@@ -37,7 +37,8 @@ name               size   what
 ``P_MINV``         16     ``M^-1``, row-major (kg^-1 m^-2)
 ``P_FKIN``         12     forward kinematics ``F`` (3 x 4), row-major (m)
 ``P_FRICTION``     1      viscous wheel friction ``D`` (N m s/rad)
-``P_INERTIA``      16     ``M``, row-major (kg m^2)
+``P_INERTIA``      16     the inertia the wheels' dry friction acts on, row-major (kg m^2): ``M``,
+                          or ``I_w I`` for the free wheels of ``traction``
 ``P_TORQUE_LIMIT`` 1      the motor's stall torque (N m)
 ``P_TIME_CONSTANT`` 1     lag of the motor torque (s; 0: none)
 ``P_NO_LOAD_SPEED`` 1     end of the torque-speed line (rad/s; 0: no line)
@@ -55,6 +56,7 @@ name               size   what
 ``P_LOADS``        4      normal loads of the wheels (N)
 ``P_RIGID_INV``    9      ``(M_b + I_w J^T J)^-1``, row-major
 ``P_CONTACT_GAIN`` 16     ``K0 = (R^2 / 2) (J M_b^-1 J^T + I / I_w)``, row-major (1/kg)
+``P_CONTACT_GAIN_INV`` 16 ``K0^-1``, row-major (kg)
 =================  =====  =====================================================================
 
 A measurement (what the sensors read at one control step, before their noise) has
@@ -106,7 +108,8 @@ P_SLIP_SCALE = 59
 P_LOADS = 60
 P_RIGID_INV = 64
 P_CONTACT_GAIN = 73
-PLANT_COLS = 89
+P_CONTACT_GAIN_INV = 89
+PLANT_COLS = 105
 
 #: Dynamics models (``P_DYNAMICS``): the paper's Lagrangian wheel dynamics, eqs. (5)-(11).
 DYNAMICS_PAPER = 0
@@ -151,7 +154,7 @@ CFG_RATE_WEIGHT = 7
 CFG_NOISE_POSITION = 8
 CFG_NOISE_HEADING = 9
 CFG_NOISE_WHEEL = 10
-CFG_SLIP_TOLERANCE = 11
+CFG_SLIP_SUBSTEPS = 11
 CFG_SIZE = 12
 
 # Status codes written by the step.

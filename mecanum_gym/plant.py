@@ -218,22 +218,34 @@ def encode_plant(
     return row
 
 
-def friction_rate(robot: RobotParams) -> float:
-    """The fastest decay rate of the wheel dynamics, ``max eig(M^-1 D) = D / min eig(M)``, 1/s."""
-    return robot.friction / float(np.linalg.eigvalsh(inertia_matrix(robot))[0])
+def _least_inertia(robot: RobotParams, free_wheels: bool) -> float:
+    """``min eig(M)``, or ``I_w`` of a wheel that turns on its own (the slip model's wheels)."""
+    return robot.wheel_inertia if free_wheels else float(np.linalg.eigvalsh(inertia_matrix(robot))[0])
 
 
-def line_rate(robot: RobotParams, actuator: Actuator, torque_limit: float) -> float:
+def friction_rate(robot: RobotParams, free_wheels: bool = False) -> float:
+    """The fastest decay rate of the wheel dynamics, ``max eig(M^-1 D) = D / min eig(M)``, 1/s.
+
+    :param free_wheels: of a wheel alone, ``D / I_w``, instead.
+    """
+    return robot.friction / _least_inertia(robot, free_wheels)
+
+
+def line_rate(
+    robot: RobotParams, actuator: Actuator, torque_limit: float, free_wheels: bool = False
+) -> float:
     """The fastest decay the torque-speed line adds, ``torque_limit / (no_load_speed min eig(M))``, 1/s.
 
     On the line the torque falls by ``torque_limit / no_load_speed`` per rad/s of wheel speed, a
     damping like the viscous friction's; the smallest ``no_load_speed`` is the worst.
+
+    :param free_wheels: of a wheel alone (``I_w`` instead of ``min eig(M)``).
     """
     if actuator.no_load_speed is None:
         return 0.0
     speed = actuator.no_load_speed
     low = speed[0] if isinstance(speed, tuple) else speed
-    return torque_limit / (low * float(np.linalg.eigvalsh(inertia_matrix(robot))[0]))
+    return torque_limit / (low * _least_inertia(robot, free_wheels))
 
 
 def lag_rate(actuator: Actuator) -> float:

@@ -6,33 +6,36 @@ turns it into the concrete arrays of one episode, drawing every random part from
 
 Named presets (:data:`PRESETS`):
 
-=================  =================================================================================
-name               what it is
-=================  =================================================================================
-``paper``          the paper's section 4: circle ``r = 2 m``, ``w = 0.25 rad/s``, start 1 m inside
-                   it at ``(0, 1, 0)``, ``delta(t) = 2 sin(t)`` N m on every wheel for
-                   ``10 <= t <= 16`` s, exact model, 30 s, torque limit 30 N m.
-``nominal``        the paper's robot and circle with no disturbance, no uncertainty, no noise and
-                   a torque limit (1000 N m) that the paper's gains never reach.
-``randomized``     for robustness studies: a random smooth curve, true mass, inertias, friction and
-                   wheel radius drawn around the nominal ones, a random windowed sine and white
-                   noise on the wheels, sensor noise and a random initial offset.
-``heavy_payload``  ``paper`` with a true mass and yaw inertia drawn in 1.3 to 1.7 times what the
-                   model knows.
-``high_friction``  ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
-``figure_eight``   a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to 3 N m.
-``square``         a square path with sharp corners, the same disturbance as ``figure_eight``.
-``slippery``       ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
-                   coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
-``randomized_s2r`` ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
-                   episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
-                   Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
-                   512-4096 counts per revolution.
-``paper_s2r``      ``paper`` with fixed mid-range effects, deterministic (for figures): delay and
-                   latency of one period (10 ms), lag 30 ms, Coulomb 1.5 N m, 2048 counts.
-=================  =================================================================================
+========================  =================================================================================
+name                      what it is
+========================  =================================================================================
+``paper``                 the paper's section 4: circle ``r = 2 m``, ``w = 0.25 rad/s``, start 1 m inside
+                          it at ``(0, 1, 0)``, ``delta(t) = 2 sin(t)`` N m on every wheel for
+                          ``10 <= t <= 16`` s, exact model, 30 s, torque limit 30 N m.
+``nominal``               the paper's robot and circle with no disturbance, no uncertainty, no noise and
+                          a torque limit (1000 N m) that the paper's gains never reach.
+``randomized``            for robustness studies: a random smooth curve, true mass, inertias, friction and
+                          wheel radius drawn around the nominal ones, a random windowed sine and white
+                          noise on the wheels, sensor noise and a random initial offset.
+``heavy_payload``         ``paper`` with a true mass and yaw inertia drawn in 1.3 to 1.7 times what the
+                          model knows.
+``high_friction``         ``paper`` with a wheel friction drawn in 3 to 7 times the nominal one.
+``figure_eight``          a figure-eight path, ``paper``'s disturbance with an amplitude drawn in 1 to
+                          3 N m.
+``square``                a square path with sharp corners, the same disturbance as ``figure_eight``.
+``slippery``              ``paper`` on traction-limited rollers (:mod:`mecanum_gym.traction`), friction
+                          coefficient drawn in 0.3 to 0.5 per episode (wet or dusty concrete).
+``randomized_s2r``        ``randomized`` with the real-robot effects of :mod:`mecanum_gym.plant` drawn per
+                          episode: actuation delay 0-2 control periods (0-20 ms), motor lag 10-50 ms,
+                          Coulomb friction 0-3 N m per wheel, sensor latency 0-2 periods, encoders of
+                          512-4096 counts per revolution.
+``paper_s2r``             ``paper`` with fixed mid-range effects, deterministic (for figures): delay and
+                          latency of one period (10 ms), lag 30 ms, Coulomb 1.5 N m, 2048 counts.
+``randomized_s2r_slip``   ``randomized_s2r`` on traction-limited rollers, friction coefficient drawn
+                          in 0.4 to 0.8 per episode (dusty to clean sealed concrete).
+========================  =================================================================================
 
-The delays of the two ``_s2r`` presets are whole numbers of the default 10 ms control period (and
+The delays of the ``_s2r`` presets are whole numbers of the default 10 ms control period (and
 of 1, 2, 5 ms); another period that does not divide them is refused. The four harder presets also
 draw the start in +-0.1 m and +-0.05 rad around the path, so that
 each seed is another episode.
@@ -207,10 +210,10 @@ class Scenario:
         object.__setattr__(self, "actuator", make_actuator(self.actuator))
         if self.traction is not None:
             self.traction.check(robot)
-        if self.body_model != "paper" and self.actuator.coulomb_friction != 0.0:
+        if self.body_model == "newton_euler" and self.actuator.coulomb_friction != 0.0:
             raise ValueError(
-                "actuator.coulomb_friction is only modelled with the paper's dynamics, "
-                f"not with {self.body_model}"
+                "actuator.coulomb_friction is modelled with the paper's dynamics and with traction, "
+                "not with newton_euler"
             )
         object.__setattr__(self, "sensors", make_sensors(self.sensors))
         for name in ("torque_limit", "duration"):
@@ -402,6 +405,15 @@ PRESETS["paper_s2r"] = _paper(
     actuator=Actuator(delay=0.01, time_constant=0.03, coulomb_friction=1.5),
     sensors=Sensors(latency=0.01, encoder_counts=2048.0),
     description="paper with 10 ms delay and latency, 30 ms lag, 1.5 N m Coulomb, 2048-count encoders",
+)
+#: The floors of ``randomized_s2r_slip``: dusty to clean sealed concrete under polyurethane
+#: rollers, around the default 0.6 (``slippery``'s 0.3-0.5 is the wet and dusty end).
+S2R_TRACTION = Traction(friction_coefficient=(0.4, 0.8))
+PRESETS["randomized_s2r_slip"] = replace(
+    PRESETS["randomized_s2r"],
+    name="randomized_s2r_slip",
+    traction=S2R_TRACTION,
+    description="randomized_s2r on traction-limited rollers, friction coefficient drawn in 0.4-0.8",
 )
 
 

@@ -25,6 +25,7 @@ from mecanum_gym.scenarios import EpisodeDraw, Scenario
 from mecanum_gym.specs import check_real
 
 __all__ = [
+    "EULER_STABILITY_LIMIT",
     "MIN_CONTROL_PERIOD",
     "MIN_PHYSICS_STEP",
     "RK4_STABILITY_LIMIT",
@@ -35,6 +36,9 @@ __all__ = [
 
 #: Where the real negative axis leaves the stability region of classical RK4: ``|h lambda| < 2.785``.
 RK4_STABILITY_LIMIT = 2.785
+
+#: Where the real negative axis leaves the stability region of explicit Euler: ``|h lambda| < 2``.
+EULER_STABILITY_LIMIT = 2.0
 
 #: The shortest control period, s: 100 kHz, beyond any drive's torque loop, and the finest step at
 #: which the integrator is checked (``tests/test_integrator.py``); 30 s are then 3 million steps.
@@ -73,17 +77,16 @@ class SimulationConfig:
         ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
         14 1/s, far inside RK4's stability region at 10 ms. At most as many as keep the physics
         step ``control_period / physics_substeps`` at or above :data:`MIN_PHYSICS_STEP` (1e-6 s).
-        With ``traction`` it is the number of pieces each control period is cut into before ROS2
-        chooses its own steps.
+        With ``traction`` each physics step is cut into ``slip_substeps`` steps of the slip model.
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
-    :param slip_tolerance: local error tolerance of the slip model's adaptive ROS2 steps (each
-        keeps its error estimate below ``slip_tolerance (1 + |x_i|)`` in RMS over the state, SI
-        units); unused by the rigid models. ``python -m benchmarks.traction_integrator`` measures
-        the accuracy and cost it gives.
+    :param slip_substeps: semi-implicit Euler steps of the slip model per physics step
+        (:mod:`mecanum_gym.body_dynamics`); unused by the rigid models. The default, 4 (2.5 ms
+        steps at the default period), is the step of rigid-body simulators with friction;
+        ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
     """
 
     control_period: float = 0.01
@@ -93,19 +96,20 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
-    slip_tolerance: float = 1e-4
+    slip_substeps: int = 4
 
     def __post_init__(self) -> None:
         for f in fields(self):
             check_real(getattr(self, f.name), f.name)
-        substeps: Any = self.physics_substeps
-        if isinstance(substeps, float) and not substeps.is_integer():
-            raise ValueError(f"physics_substeps must be a whole number, got {self.physics_substeps!r}")
-        object.__setattr__(self, "physics_substeps", int(self.physics_substeps))
-        if self.physics_substeps < 1:
-            raise ValueError(f"physics_substeps must be >= 1, got {self.physics_substeps}")
+        for name in ("physics_substeps", "slip_substeps"):
+            substeps: Any = getattr(self, name)
+            if isinstance(substeps, float) and not substeps.is_integer():
+                raise ValueError(f"{name} must be a whole number, got {substeps!r}")
+            object.__setattr__(self, name, int(substeps))
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         positive = ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale")
-        for name in (*positive, "slip_tolerance"):
+        for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("reward_effort_weight", "reward_rate_weight"):
@@ -181,7 +185,7 @@ class BatchSimulator:
         config_row[layout.CFG_NOISE_POSITION] = scenario.sensor_noise.position
         config_row[layout.CFG_NOISE_HEADING] = scenario.sensor_noise.heading
         config_row[layout.CFG_NOISE_WHEEL] = scenario.sensor_noise.wheel_speed
-        config_row[layout.CFG_SLIP_TOLERANCE] = config.slip_tolerance
+        config_row[layout.CFG_SLIP_SUBSTEPS] = config.slip_substeps
         k = max(1, len(scenario.disturbances))
         self.batch = kernel.Batch(
             config=config_row,
@@ -225,28 +229,41 @@ class BatchSimulator:
         return self.batch.reward
 
     def _check_stable(self, robot: RobotParams, actuator: Actuator) -> None:
-        """Refuse a physics step outside RK4's stability region for the fastest decay of the plant.
+        """Refuse a step outside the stability region of its method for the fastest decay of the plant.
 
-        The slip model is exempt: its adaptive ROS2 steps keep their own error, and so stability.
+        RK4 for the rigid models; for the slip model the explicit part of its Euler step, where
+        each wheel is free (inertia ``I_w``; the stiff contact is implicit, stable at any step).
         """
-        if self.scenario.body_model == "traction":
-            return
         h = self.config.physics_step
+        limit, method = RK4_STABILITY_LIMIT, "RK4"
+        free = self.scenario.body_model == "traction"
+        if free:
+            h /= self.config.slip_substeps
+            limit, method = EULER_STABILITY_LIMIT, "the slip model's Euler step"
         rates = {
-            "the fastest wheel mode decays": friction_rate(robot),
-            "the torque-speed line damps the wheels": line_rate(robot, actuator, self.scenario.torque_limit),
+            "the fastest wheel mode decays": friction_rate(robot, free),
+            "the torque-speed line damps the wheels": line_rate(
+                robot, actuator, self.scenario.torque_limit, free
+            ),
             "the actuator lag decays (1 / time_constant)": lag_rate(actuator),
         }
         what, rate = max(rates.items(), key=lambda item: item[1])
         if math.isinf(rate):
             raise ValueError(
                 f"actuator.time_constant {actuator.time_constant!r} draws lags arbitrarily close to 0, "
-                f"which RK4 cannot integrate; give a range whose low end is 0 only if it is all 0, "
-                f"or at least {h / RK4_STABILITY_LIMIT:.4g} s for this physics step"
+                f"which {method} cannot integrate; give a range whose low end is 0 only if it is all 0, "
+                f"or at least {h / limit:.4g} s for this step"
             )
-        if h * rate >= RK4_STABILITY_LIMIT:
-            largest = RK4_STABILITY_LIMIT / rate
+        if h * rate >= limit:
+            largest = limit / rate
             substeps = math.ceil(self.config.control_period / largest * (1.0 + 1e-12))
+            if free:
+                raise ValueError(
+                    f"slip-model step {h:.4g} s (control_period / physics_substeps / slip_substeps) "
+                    f"cannot be integrated stably: {what} at {rate:.4g} 1/s on a free wheel and "
+                    f"{method} needs step * rate < {limit}; use a step below {largest:.4g} s "
+                    f"(physics_substeps * slip_substeps >= {substeps})"
+                )
             raise ValueError(
                 f"physics step {h:.4g} s (control_period / physics_substeps) cannot be integrated "
                 f"stably: {what} at {rate:.4g} 1/s and RK4 needs step * rate < {RK4_STABILITY_LIMIT}; "

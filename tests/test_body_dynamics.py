@@ -39,6 +39,7 @@ def run_open_loop(
     torques: NDArray[np.float64],
     pose0: tuple[float, float, float] = (0.0, 0.0, 0.0),
     robot: RobotParams | None = None,
+    slip_substeps: int = SimulationConfig.slip_substeps,
     **scenario: object,
 ) -> tuple[NDArray[np.float64], BatchSimulator]:
     """States after each of the held ``torques`` (N m), from rest at ``pose0``."""
@@ -49,7 +50,7 @@ def run_open_loop(
         robot=robot or RobotParams(),
         **scenario,
     )
-    sim = BatchSimulator(sc, SimulationConfig(control_period=PERIOD), 1)
+    sim = BatchSimulator(sc, SimulationConfig(control_period=PERIOD, slip_substeps=slip_substeps), 1)
     sim.load([0], [sc.draw(np.random.default_rng(0), {"initial_pose": pose0})])
     states = [sim.state[0].copy()]
     for u in torques:
@@ -120,11 +121,10 @@ def test_the_free_wheel_mode_spins_the_paper_wheels_and_nothing_on_rollers() -> 
     assert np.abs(rigid[-1, V : V + 3]).max() < 1e-12
 
 
-def test_slip_model_matches_the_reference_body_and_wheels() -> None:
+def test_slip_model_converges_at_first_order_to_the_reference_body_and_wheels() -> None:
     robot = RobotParams()
     torques = random_torques(50, 12.0, seed=3)  # above the traction limit at times: slips and sticks
     traction = {"friction_coefficient": 0.6, "slip_velocity_scale": 0.02}
-    states, _ = run_open_loop(torques, (0.0, 0.0, 0.2), traction=traction)
     rhs = slip_rhs(robot, held(torques, PERIOD), 0.6, 0.02, static_normal_loads(robot))
     y0 = state_from_body((0.0, 0.0, 0.2), (0.0, 0.0, 0.0), np.zeros(4))
     ref = integrate(rhs, y0, PERIOD, len(torques), method="Radau", rtol=1e-10, atol=1e-12)
@@ -134,19 +134,31 @@ def test_slip_model_matches_the_reference_body_and_wheels() -> None:
         ).max()
         > 0.1
     )
-    np.testing.assert_allclose(states[:, POSE : POSE + 3], ref[:, :3], atol=2e-5, rtol=0)
-    np.testing.assert_allclose(states[:, W : W + 4], ref[:, 6:], atol=2e-2, rtol=0)
+    position, speed = [], []
+    for substeps in (4, 16, 64):
+        states, _ = run_open_loop(torques, (0.0, 0.0, 0.2), slip_substeps=substeps, traction=traction)
+        position.append(np.abs(states[:, POSE : POSE + 3] - ref[:, :3]).max())
+        speed.append(np.abs(states[:, W : W + 4] - ref[:, 6:]).max())
+    # first order: each fourfold of the steps divides the errors by about 4 (at least 3 here)
+    assert position[0] > 3.0 * position[1] > 9.0 * position[2]
+    assert speed[0] > 3.0 * speed[1] > 9.0 * speed[2]
+    # the default (4 steps a period) on this half second: 0.3 mm and 0.1 rad/s, README's figures
+    assert position[0] < 5e-4 and speed[0] < 0.2
 
 
 def test_slip_model_converges_to_newton_euler_as_the_grip_grows() -> None:
     torques = np.tile(DRIVE_AND_TURN, (200, 1))
     rigid, _ = run_open_loop(torques, dynamics="newton_euler")
-    gaps = []
-    for mu in (1.0, 10.0, 100.0):
-        slip, _ = run_open_loop(torques, traction={"friction_coefficient": mu})
-        gaps.append(np.hypot(*(slip[:, POSE : POSE + 2] - rigid[:, POSE : POSE + 2]).T).max())
+
+    def gap(mu: float, substeps: int) -> float:
+        slip, _ = run_open_loop(torques, slip_substeps=substeps, traction={"friction_coefficient": mu})
+        return float(np.hypot(*(slip[:, POSE : POSE + 2] - rigid[:, POSE : POSE + 2]).T).max())
+
+    # with fine steps the gap is the model's, and shrinks as the grip grows; at the default steps
+    # the first-order integrator's own error (0.3 mm here) adds to it
+    gaps = [gap(mu, 256) for mu in (1.0, 10.0, 100.0)]
     assert gaps[0] > gaps[1] > gaps[2]
-    assert gaps[1] < 1e-3
+    assert gaps[1] < 1e-3 and gap(10.0, SimulationConfig.slip_substeps) < 1e-3
 
 
 def test_slip_model_converges_to_newton_euler_under_nnasmc_on_the_paper_episode() -> None:
@@ -222,16 +234,84 @@ def test_kernel_energy_while_sliding_work_equals_kinetic_energy_plus_dissipation
 def test_no_friction_the_wheels_spin_and_the_body_stays() -> None:
     robot = RobotParams()
     torques = random_torques(50, 5.0)
-    states, sim = run_open_loop(torques, traction={"friction_coefficient": 0.0})
-    assert np.abs(states[:, POSE : POSE + 3]).max() == 0.0
-    assert np.abs(states[:, V : V + 3]).max() == 0.0
-    # each wheel alone, I_w qddot = u - D qdot, exactly over each held step
-    decay = math.exp(-robot.friction * PERIOD / robot.wheel_inertia)
-    speed = np.zeros(4)
-    for k, u in enumerate(torques):
-        speed = u / robot.friction + (speed - u / robot.friction) * decay
-        np.testing.assert_allclose(states[k + 1, W : W + 4], speed, rtol=0, atol=1e-4)  # slip_tolerance
-    assert np.abs(sim.info(0)["traction_force"]).max() == 0.0
+    errors = []
+    for substeps in (4, 64):
+        states, sim = run_open_loop(torques, slip_substeps=substeps, traction={"friction_coefficient": 0.0})
+        assert np.abs(states[:, POSE : POSE + 3]).max() == 0.0
+        assert np.abs(states[:, V : V + 3]).max() == 0.0
+        assert np.abs(sim.info(0)["traction_force"]).max() == 0.0
+        # each wheel alone, I_w qddot = u - D qdot, exactly over each held step
+        decay = math.exp(-robot.friction * PERIOD / robot.wheel_inertia)
+        speed, error = np.zeros(4), 0.0
+        for k, u in enumerate(torques):
+            speed = u / robot.friction + (speed - u / robot.friction) * decay
+            error = max(error, np.abs(states[k + 1, W : W + 4] - speed).max())
+        errors.append(error)
+    # explicit Euler on the lone wheel, first order: at 4 steps a period (h D / I_w = 0.034) its
+    # error stays below 1 % of the 12.5 rad/s the torques drive, and 16 times the steps cut it tenfold
+    assert errors[0] < 0.125 and errors[1] < errors[0] / 10.0
+
+
+def coasting(substeps: int, coulomb: float, steps: int, v: tuple[float, float, float]) -> NDArray[np.float64]:
+    """States of a robot at body velocity ``v`` at t = 0, wheels rolling, then left to coast."""
+    robot = RobotParams()
+    sc = make_scenario(
+        "nominal",
+        duration=steps * PERIOD,
+        traction={"friction_coefficient": 0.6},
+        actuator={"coulomb_friction": coulomb},
+    )
+    sim = BatchSimulator(sc, SimulationConfig(control_period=PERIOD, slip_substeps=substeps), 1)
+    sim.load([0], [sc.draw(np.random.default_rng(0))])
+    sim.state[0, V : V + 3] = v
+    sim.state[0, W : W + 4] = inverse_kinematics_matrix(robot) @ np.array(v)
+    states = [sim.state[0].copy()]
+    for _ in range(steps):
+        sim.step(np.zeros((1, 4)))
+        states.append(sim.state[0].copy())
+    return np.array(states)
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+@pytest.mark.parametrize("coulomb", [0.0, 1.5, 3.0])
+@pytest.mark.parametrize("v", [(0.3, 0.5, 0.8), (0.0, 0.5, 0.0), (0.4, 0.0, 0.0), (0.0, 0.0, 0.8)])
+def test_coasting_on_rollers_never_gains_energy_and_dry_friction_stops_the_wheels(
+    substeps: int, coulomb: float, v: tuple[float, float, float]
+) -> None:
+    robot = RobotParams()
+    states = coasting(substeps, coulomb, 300, v)
+    bodies = [state_from_body(s[POSE : POSE + 3], s[V : V + 3], s[W : W + 4]) for s in states]
+    energy = np.array([kinetic_energy(robot, body) for body in bodies])
+    # every part of the step dissipates: the contact, the stop step, the rotation kept exact
+    assert np.all(np.diff(energy) <= 1e-12 * energy[0])
+    assert energy[-1] < 0.01 * energy[0]
+    if coulomb == 0.0 or v[0] * v[1] * v[2] != 0.0:
+        return  # (translating and turning, a wheel's speed J v may change sign as the body slows)
+    # along a symmetric motion every wheel turns as fast: dry friction stops them all and the
+    # body, and none turns back by more than 0.01 rad/s
+    wheels = states[:, W : W + 4]
+    assert np.all(wheels[-1] == 0.0)
+    assert np.abs(states[-1, V : V + 3]).max() < 1e-3
+    assert np.all(wheels * np.sign(wheels[0]) > -0.01)
+
+
+def test_dry_friction_on_rollers_takes_its_momentum_from_the_wheels_alone() -> None:
+    # mu = 0: the body is free of the wheels; a wheel spinning at w0 loses F_c / I_w per second
+    robot = RobotParams(friction=0.0)
+    sc = make_scenario(
+        "nominal", robot=robot, traction={"friction_coefficient": 0.0}, actuator={"coulomb_friction": 0.5}
+    )
+    sim = BatchSimulator(sc, SimulationConfig(control_period=PERIOD), 1)
+    sim.load([0], [sc.draw(np.random.default_rng(0))])
+    start = np.array([3.0, -2.0, 1.0, 0.0])
+    sim.state[0, W : W + 4] = start
+    sim.state[0, V : V + 3] = 0.0
+    rate = 0.5 / robot.wheel_inertia
+    for k in range(1, 30):
+        sim.step(np.zeros((1, 4)))
+        expected = np.sign(start) * np.maximum(np.abs(start) - rate * k * PERIOD, 0.0)
+        np.testing.assert_allclose(sim.state[0, W : W + 4], expected, atol=1e-12)
+    assert np.all(sim.state[0, V : V + 3] == 0.0)
 
 
 def straight_push_limit(robot: RobotParams, mu: float) -> float:
@@ -323,6 +403,7 @@ def test_bad_dynamics_is_refused() -> None:
         make_scenario("paper", dynamics="lagrange")
     with pytest.raises(ValueError, match="coulomb_friction"):
         make_scenario("paper", dynamics="newton_euler", actuator={"coulomb_friction": 1.0})
+    make_scenario("paper", traction={}, actuator={"coulomb_friction": 1.0})  # the slip model has it
 
 
 def test_normal_loads_are_the_static_shares_of_the_weight() -> None:
