@@ -29,7 +29,7 @@ import baselines
 from benchmarks.env_throughput import compare_scenarios
 from benchmarks.timing import Report
 from mecanum_gym import layout
-from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
 
@@ -56,17 +56,9 @@ def open_loop(substeps: int, actions: np.ndarray, **scenario: object) -> tuple[n
 
 def pid_episode(substeps: int) -> np.ndarray:
     """The poses of the ``slippery`` episode of seed 0 under PID."""
-    env = MecanumTrackEnv(scenario="slippery", slip_substeps=substeps)
-    policy = baselines.make("pid", env)
-    obs, info = env.reset(seed=0)
-    poses, start, done = [info["pose"]], True, False
-    while not done:
-        action, _ = policy.predict(obs[None], episode_start=np.array([start]))
-        start = False
-        obs, _, terminated, truncated, info = env.step(action[0])
-        poses.append(info["pose"])
-        done = terminated or truncated
-    return np.array(poses)
+    factory = lambda env: baselines.make("pid", env)  # noqa: E731
+    result = evaluate(factory, "slippery", [0], {"slip_substeps": substeps}, keep_records=True)
+    return np.asarray(result.episode_records(0)["pose"])
 
 
 def integrator_accuracy(report: Report, steps: int = 200) -> None:

@@ -84,9 +84,10 @@ class SimulationConfig:
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
     :param slip_substeps: semi-implicit Euler steps of the slip model per physics step
-        (:mod:`mecanum_gym.body_dynamics`); unused by the rigid models. The default, 4 (2.5 ms
-        steps at the default period), is the step of rigid-body simulators with friction;
-        ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
+        (:mod:`mecanum_gym.body_dynamics`); unused by the rigid models. The default, 16 (0.625 ms
+        steps at the default period), is the fewest with which SMC and NNASMC on ``slippery`` end
+        as with 64 (with 4 the first-order error lets SMC leave its slip limit cycle on half the
+        seeds); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
     """
 
     control_period: float = 0.01
@@ -96,7 +97,7 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
-    slip_substeps: int = 4
+    slip_substeps: int = 16
 
     def __post_init__(self) -> None:
         for f in fields(self):

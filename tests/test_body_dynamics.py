@@ -142,7 +142,7 @@ def test_slip_model_converges_at_first_order_to_the_reference_body_and_wheels() 
     # first order: each fourfold of the steps divides the errors by about 4 (at least 3 here)
     assert position[0] > 3.0 * position[1] > 9.0 * position[2]
     assert speed[0] > 3.0 * speed[1] > 9.0 * speed[2]
-    # the default (4 steps a period) on this half second: 0.3 mm and 0.1 rad/s, README's figures
+    # at 4 steps a period, on this half second: below 0.5 mm and 0.2 rad/s
     assert position[0] < 5e-4 and speed[0] < 0.2
 
 
@@ -155,7 +155,7 @@ def test_slip_model_converges_to_newton_euler_as_the_grip_grows() -> None:
         return float(np.hypot(*(slip[:, POSE : POSE + 2] - rigid[:, POSE : POSE + 2]).T).max())
 
     # with fine steps the gap is the model's, and shrinks as the grip grows; at the default steps
-    # the first-order integrator's own error (0.3 mm here) adds to it
+    # the first-order integrator's own error adds to it
     gaps = [gap(mu, 256) for mu in (1.0, 10.0, 100.0)]
     assert gaps[0] > gaps[1] > gaps[2]
     assert gaps[1] < 1e-3 and gap(10.0, SimulationConfig.slip_substeps) < 1e-3

@@ -83,6 +83,7 @@ ROBUSTNESS_SEEDS: dict[str, int] = {
     "square": 100,
     "randomized_s2r": 100,
     "paper_s2r": 1,
+    "randomized_s2r_slip": 100,
 }
 
 _LABELS = {"pid": "PID", "smc": "SMC", "nnasmc": "NNASMC"}
