@@ -411,3 +411,37 @@ def test_normal_loads_are_the_static_shares_of_the_weight() -> None:
     loads = normal_loads(robot, (0.05, -0.1))
     np.testing.assert_allclose(loads, static_normal_loads(robot, (0.05, -0.1)), rtol=1e-12)
     assert loads.sum() == pytest.approx(robot.mass * GRAVITY)
+
+
+def test_the_contact_solve_finds_the_one_solution_from_any_first_guess() -> None:
+    from mecanum_gym.body_dynamics import CONTACT_TOLERANCE, solve_contact
+
+    sc = make_scenario("slippery", traction={"friction_coefficient": 0.4})
+    sim = BatchSimulator(sc, SimulationConfig(), 1)
+    sim.load([0], [sc.draw(np.random.default_rng(0))])
+    plant = sim.batch.plant[0]
+    gain = plant[layout.P_CONTACT_GAIN : layout.P_CONTACT_GAIN + 16].reshape(4, 4)
+    loads = plant[layout.P_LOADS : layout.P_LOADS + 4]
+    rng = np.random.default_rng(2)
+    for h in (1e-4, 0.01, 1.0):  # from a fine step to far beyond the contact's time constant
+        for _ in range(20):
+            c = rng.uniform(-3.0, 3.0, 4)
+            answers = []
+            for guess in (np.zeros(4), c.copy(), rng.uniform(-20.0, 20.0, 4)):
+                s = guess.copy()
+                f = -0.4 * loads * np.tanh(s / 0.02)
+                solve_contact(c, h, plant, s, f, np.zeros(64))
+                force = -0.4 * loads * np.tanh(s / 0.02)
+                np.testing.assert_allclose(f, force, rtol=1e-12, atol=1e-12)
+                assert np.abs(s - c - h * gain @ force).max() <= CONTACT_TOLERANCE
+                answers.append(s)
+            np.testing.assert_allclose(answers[1], answers[0], atol=1e-9)
+            np.testing.assert_allclose(answers[2], answers[0], atol=1e-9)
+
+
+def test_a_step_beyond_the_free_wheels_stability_is_refused() -> None:
+    # a 1 ms lag decays at 1000 1/s: explicit Euler needs steps below 2 ms
+    sc = make_scenario("slippery", actuator={"time_constant": 0.001})
+    with pytest.raises(ValueError, match="slip_substeps"):
+        BatchSimulator(sc, SimulationConfig(slip_substeps=4), 1)  # 2.5 ms
+    BatchSimulator(sc, SimulationConfig(slip_substeps=16), 1)  # 0.625 ms
