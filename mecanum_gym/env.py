@@ -10,9 +10,13 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from mecanum_gym.interface import ControlInterface, split_kwargs
+from mecanum_gym.layout import STATUS_OK
 from mecanum_gym.observation import observation_space
 from mecanum_gym.scenarios import Scenario
 from mecanum_gym.simulator import BatchSimulator
+
+#: ``dtype.kind`` of the real numbers an action may be given in (signed and unsigned integers, floats).
+_REAL_KINDS = frozenset("iuf")
 
 __all__ = ["MecanumTrackEnv"]
 
@@ -188,7 +192,6 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             **self.metadata,
             "render_fps": round(min(50.0, 1.0 / self.config.control_period)),
         }
-        self._action = np.zeros((1, 4))
         self._renderer: Any = None
         self._has_reset = False
         self._steps_past_end: int | None = None  # None while the episode runs
@@ -221,25 +224,22 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             raise ValueError(
                 f"action must have shape (4,) (four normalised wheel torques), got {action.shape}"
             )
-        if not np.issubdtype(action.dtype, np.number) or np.issubdtype(action.dtype, np.complexfloating):
+        if action.dtype.kind not in _REAL_KINDS:
             raise ValueError(f"action must be real numbers, got dtype {action.dtype}")
-        self._action[0] = action
-        self.sim.step(self._action)
-        self._count_steps_past_end()
-        info = self.sim.info(0)
+        sim = self.sim
+        sim.step(action[None])
+        batch = sim.batch
+        terminated = batch.status[0].item() != STATUS_OK
+        truncated = batch.steps[0].item() >= sim.max_steps
+        self._count_steps_past_end(terminated or truncated)
+        info = sim.info(0)
         if self._renderer is not None:
             self._renderer.record(info)
         if self.render_mode == "human":
             self.render()
-        return (
-            self.sim.obs[0].copy(),
-            float(self.sim.reward[0]),
-            bool(self.sim.terminated[0]),
-            bool(self.sim.truncated[0]),
-            info,
-        )
+        return batch.obs[0].copy(), batch.reward[0].item(), terminated, truncated, info
 
-    def _count_steps_past_end(self) -> None:
+    def _count_steps_past_end(self, ended: bool) -> None:
         """Warn at the first step after the episode ended (as Gymnasium's classic-control envs do)."""
         if self._steps_past_end is not None:
             if self._steps_past_end == 0:
@@ -248,7 +248,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
                     "call reset() to start a new episode: further steps are undefined behaviour"
                 )
             self._steps_past_end += 1
-        elif self.sim.terminated[0] or self.sim.truncated[0]:
+        elif ended:
             self._steps_past_end = 0
 
     def render(self) -> NDArray[np.uint8] | None:

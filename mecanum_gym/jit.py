@@ -5,6 +5,10 @@ numba keeps compiled functions beside their source (``__pycache__``) or in the u
 read-only install run by a user without a writable home, as in many containers and services),
 ``numba.njit(cache=True)`` refuses to decorate. :func:`njit` then compiles without a cache (so each
 process compiles the kernel again) and warns once, naming ``NUMBA_CACHE_DIR`` as the remedy.
+
+:func:`compiled` looks up, once, the machine code a dispatcher runs for given argument types: a
+caller that passes arguments of those same types at every call (the simulator passes its own
+arrays) skips numba's type dispatch, which for a tuple of arrays costs more than a one-robot step.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from typing import Any, TypeVar
 
 import numba
 
-__all__ = ["njit"]
+__all__ = ["compiled", "njit"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -46,3 +50,18 @@ def njit(**options: Any) -> Callable[[F], F]:
             return numba.njit(cache=False, **options)(function)
 
     return decorate
+
+
+def compiled(function: Callable[..., Any], *args: Any) -> Callable[..., Any]:
+    """The compiled code of the njit ``function`` for the types of ``args`` (compiling it if needed).
+
+    Call it only with arguments of exactly those types (numba checks a dtype, not the number of
+    dimensions or the memory layout of an array). With ``NUMBA_DISABLE_JIT=1``, ``function`` itself.
+
+    :param function: a function decorated by :func:`njit`.
+    :param args: arguments of the types it will be called with.
+    """
+    compile_for = getattr(function, "compile", None)
+    if compile_for is None:  # the JIT is disabled: a plain Python function
+        return function
+    return compile_for(tuple(numba.typeof(arg) for arg in args))

@@ -8,7 +8,7 @@ every physical computation here.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from mecanum_gym import kernel, layout
 from mecanum_gym.body_dynamics import encode_body
 from mecanum_gym.info import INFO_FIELDS
+from mecanum_gym.jit import compiled
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.plant import Actuator, encode_plant, friction_rate, lag_rate, line_rate, whole_periods
 from mecanum_gym.robot import RobotParams
@@ -208,6 +209,27 @@ class BatchSimulator:
         )
         self.robots: list[RobotParams | None] = [None] * n
         self.all_rows = np.ones(n, dtype=bool)
+        # The kernel reads the action and the mask of active rows from these, so that its
+        # arguments keep their types and its compiled code is called directly (see _kernels).
+        self._action = np.zeros((n, 4))
+        self._active = np.zeros(n, dtype=bool)
+        self._compiled: tuple[Callable[..., int], Callable[..., None]] | None = None
+        self._info_rows: dict[int, list[tuple[str, NDArray[Any], bool]]] = {}
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The arrays and settings, without the compiled kernels and the row views (made again on use)."""
+        return {**self.__dict__, "_compiled": None, "_info_rows": {}}
+
+    def _kernels(self) -> tuple[Callable[..., int], Callable[..., None]]:
+        """The compiled :func:`~mecanum_gym.kernel.first_bad_action` and step for this batch's arrays."""
+        if self._compiled is None:
+            b, rows, action = self.batch, self.all_rows, self._action
+            if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
+                step = compiled(kernel.step_batch_parallel, rows, action, b)
+            else:
+                step = compiled(kernel.step_rows, 0, self.num_rows, rows, action, b)
+            self._compiled = compiled(kernel.first_bad_action, rows, action), step
+        return self._compiled
 
     @property
     def state(self) -> NDArray[np.float64]:
@@ -302,15 +324,20 @@ class BatchSimulator:
                 f"action must have shape {(self.num_rows, 4) if self.num_rows > 1 else (4,)} "
                 f"(four normalised wheel torques), got {action.shape}"
             )
-        rows = self.all_rows if active is None else active
-        bad = kernel.first_bad_action(rows, action)
+        first_bad_action, step = self._kernels()
+        self._action[...] = action
+        rows = self.all_rows
+        if active is not None:
+            rows = self._active
+            rows[...] = active
+        bad = first_bad_action(rows, self._action)
         if bad >= 0:
             where = f" in row {bad}" if self.num_rows > 1 else ""
             raise ValueError(f"action must be finite, got {action[bad].tolist()}{where}")
         if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
-            kernel.step_batch_parallel(rows, action, self.batch)
+            step(rows, self._action, self.batch)
         else:
-            kernel.step_rows(0, self.num_rows, rows, action, self.batch)
+            step(0, self.num_rows, rows, self._action, self.batch)
 
     @property
     def terminated(self) -> NDArray[np.bool_]:
@@ -347,10 +374,17 @@ class BatchSimulator:
 
     def info(self, i: int) -> dict[str, Any]:
         """``info`` of row ``i`` in physical units (float64 copies, Python scalars)."""
-        info: dict[str, Any] = {key: value[i].copy() for key, value in self.info_arrays().items()}
-        for key, field in INFO_FIELDS.items():
-            if field.shape == ():
-                info[key] = info[key].item()
+        rows = self._info_rows.get(i)
+        if rows is None:
+            # row i of each entry read from the batch (a view; a scalar's whole array), made once
+            rows = self._info_rows[i] = [
+                (key, value if field.shape == () else value[i], field.shape == ())
+                for (key, field), value in zip(INFO_FIELDS.items(), self.info_arrays().values(), strict=True)
+                if key != "time"
+            ]
+        info: dict[str, Any] = {"time": self.batch.steps[i].item() * self.config.control_period}
+        for key, value, scalar in rows:
+            info[key] = value[i].item() if scalar else value.copy()
         reason = self.termination_reason(i)
         if reason is not None:
             info["termination_reason"] = reason
