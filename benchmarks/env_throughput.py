@@ -118,7 +118,7 @@ def single_env_vs_cartpole(report: Report, repeats: int, seconds: float) -> None
     report.line(f"gym.make({mecanum_gym.ENV_ID!r}), zero action", ours.format(" steps/s"))
     report.line(f"gym.make({CARTPOLE_ID!r}), action 0", cartpole.format(" steps/s"))
     report.line("ratio MecanumTrack / CartPole (per rep pair)", ratios.format("x", prefixes=False))
-    report.check("single env >= 0.4x CartPole-v1", f"{ratios.median:.2f}x", ratios.median >= 0.4)
+    report.check("single env >= 0.5x CartPole-v1", f"{ratios.median:.2f}x", ratios.median >= 0.5)
 
 
 def vector_env(

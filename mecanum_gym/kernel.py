@@ -216,12 +216,10 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     dt = config[CFG_DT]
     substeps = int(config[CFG_SUBSTEPS])
     limit = config[CFG_TORQUE_LIMIT]
-    work = np.empty((WORK_ROWS, WORK_COLS))
-    u = np.empty(4)
-    applied = np.empty(4)
-    noise = np.empty(4)
-    saved = np.empty(STATE_SIZE)
-    ref = np.empty(9)
+    scratch = np.empty((WORK_ROWS + 2, WORK_COLS))  # one allocation: the integrator's rows, then ours
+    work = scratch[:WORK_ROWS]
+    u, applied, noise = scratch[WORK_ROWS, :4], scratch[WORK_ROWS, 4:8], scratch[WORK_ROWS, 8:12]
+    ref, saved = scratch[WORK_ROWS, 12:21], scratch[WORK_ROWS + 1, :STATE_SIZE]
     for i in range(lo, hi):
         if not active[i]:
             continue

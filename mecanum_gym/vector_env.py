@@ -89,7 +89,6 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         self._robot_attrs: dict[str, list[Any]] = {}
         self._has_reset = np.zeros(self.num_envs, dtype=bool)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._action = np.zeros((self.num_envs, 4))
 
     def _rng(self, i: int) -> np.random.Generator:
         """Robot ``i``'s generator, made from fresh entropy on first use (as ``Env.np_random``)."""
@@ -188,9 +187,8 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             raise ValueError(f"actions must have shape ({self.num_envs}, 4), got {actions.shape}")
         if not np.issubdtype(actions.dtype, np.number) or np.issubdtype(actions.dtype, np.complexfloating):
             raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
-        self._action[:] = actions
         restart = np.flatnonzero(self._autoreset)
-        self.sim.step(self._action, ~self._autoreset if restart.size else None)
+        self.sim.step(actions, ~self._autoreset if restart.size else None)
         if restart.size:
             self._load(restart, None)
         terminated = self.sim.terminated
