@@ -34,6 +34,9 @@ COULOMB_SWEEPS = 200
 COULOMB_TOLERANCE = 1e-12
 
 _jit = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -72,7 +75,7 @@ def torque_speed_line(torque: float, speed: float, plant: np.ndarray) -> float:
     return min(torque, available) if torque > 0.0 else max(torque, -available)
 
 
-@_jit
+@_inline
 def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The actuator's part of ``dx/dt``; writes the motor torque of each wheel to ``out[S_IMPULSE:]``.
 

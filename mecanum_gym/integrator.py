@@ -178,30 +178,33 @@ def step_piece(
     """
     dry, saved = work[6, :4], work[7, :STATE_SIZE]
     fc = plant[P_COULOMB]
+    held = fc > 0.0  # the first attempt holds the dry friction of each wheel's direction
     for j in range(4):
-        dry[j] = 0.0
-    if fc <= 0.0:
-        rk4_piece(x, u, ta, tb, plant, stages, dry, work)
-        return
-    moving = True
+        held = held and x[S_WHEEL_SPEED + j] != 0.0
     for j in range(4):
-        speed = x[S_WHEEL_SPEED + j]
-        moving = moving and speed != 0.0
-        dry[j] = -fc if speed > 0.0 else fc
-    for i in range(STATE_SIZE):
-        saved[i] = x[i]
-    if moving:
+        dry[j] = (-fc if x[S_WHEEL_SPEED + j] > 0.0 else fc) if held else 0.0
+    if held:
+        for i in range(STATE_SIZE):
+            saved[i] = x[i]
+    # one call site of the (inlined) Runge-Kutta step, for the size of the compiled code
+    for attempt in range(2):
         rk4_piece(x, u, ta, tb, plant, stages, dry, work)
-        for j in range(4):
-            moving = moving and (x[S_WHEEL_SPEED + j] > 0.0) == (dry[j] < 0.0) and x[S_WHEEL_SPEED + j] != 0.0
-        if moving:
+        if fc <= 0.0:
             return
-    for i in range(STATE_SIZE):
-        x[i] = saved[i]
-    for j in range(4):
-        dry[j] = 0.0
-    rk4_piece(x, u, ta, tb, plant, stages, dry, work)
-    coulomb_step(x, plant, tb - ta)
+        if attempt == 0 and held:
+            turning = True
+            for j in range(4):
+                speed = x[S_WHEEL_SPEED + j]
+                turning = turning and (speed > 0.0) == (dry[j] < 0.0) and speed != 0.0
+            if turning:
+                return
+            for i in range(STATE_SIZE):
+                x[i] = saved[i]
+            for j in range(4):
+                dry[j] = 0.0
+        else:
+            coulomb_step(x, plant, tb - ta)
+            return
 
 
 @_jit

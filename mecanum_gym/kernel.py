@@ -212,7 +212,12 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     whether some torque was at the limit. A row whose state would stop being finite keeps its
     last finite state and gets ``STATUS_NON_FINITE``.
     """
-    config = batch.config
+    # every array once per call: an attribute of the batch or a row view costs reference counting
+    config, state, steps, plants, dists = batch.config, batch.state, batch.steps, batch.plant, batch.dist
+    keys, trajs, obs, reward, status = batch.keys, batch.traj, batch.obs, batch.reward, batch.status
+    ref_pose, command, torque, saturated = batch.ref_pose, batch.torque_command, batch.torque, batch.saturated
+    mean_dist, mean_windowed, delay_line = batch.mean_dist, batch.mean_windowed, batch.delay_line
+    history, encoder_count, traction_force = batch.history, batch.encoder_count, batch.traction_force
     dt = config[CFG_DT]
     substeps = int(config[CFG_SUBSTEPS])
     limit = config[CFG_TORQUE_LIMIT]
@@ -226,20 +231,19 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
         sat = False
         effort = 0.0
         rate = 0.0
-        command = batch.torque_command[i]
         for j in range(4):
             a = action[i, j]
             if a >= 1.0 or a <= -1.0:
                 sat = True
                 a = 1.0 if a > 0.0 else -1.0
             effort += a * a
-            rate += (a - command[j] / limit) ** 2
+            rate += (a - command[i, j] / limit) ** 2
             u[j] = a * limit
-        step = batch.steps[i]
-        plant, dist, key = batch.plant[i], batch.dist[i], batch.keys[i]
-        s = batch.state[i]
+        step = steps[i]
+        plant, dist, key = plants[i], dists[i], keys[i]
+        s = state[i]
         saved[:] = s
-        delayed_command(batch.delay_line[i], step, plant, u, applied)
+        delayed_command(delay_line[i], step, plant, u, applied)
         held_noise(dist, step * dt, key, step, noise)
         integrate_control_period(
             s,
@@ -250,8 +254,8 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
             plant,
             dist,
             noise,
-            batch.mean_dist[i],
-            batch.mean_windowed[i],
+            mean_dist[i],
+            mean_windowed[i],
             config[CFG_SLIP_TOLERANCE],
             work,
         )
@@ -259,27 +263,26 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
         for k in range(STATE_SIZE):
             if not math.isfinite(s[k]):
                 finite = False
-        obs, ref_pose, history = batch.obs[i], batch.ref_pose[i], batch.history[i]
+        row_obs, row_ref_pose, row_history, traj = obs[i], ref_pose[i], history[i], trajs[i]
         if not finite:
             s[:] = saved
-            batch.status[i] = STATUS_NON_FINITE
-            batch.reward[i] = 0.0
-            observe(s, step, batch.traj[i], key, config, plant, history, obs, ref_pose, ref)
+            status[i] = STATUS_NON_FINITE
+            reward[i] = 0.0
+            observe(s, step, traj, key, config, plant, row_history, row_obs, row_ref_pose, ref)
             continue
-        batch.steps[i] = step + 1
-        torque = batch.torque[i]
+        steps[i] = step + 1
         smooth = plant[P_TIME_CONSTANT] > 0.0 or plant[P_NO_LOAD_SPEED] > 0.0
         for j in range(4):
-            torque[j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
-            command[j] = u[j]
-            batch.traction_force[i, j] = s[S_GROUND_IMPULSE + j] / dt
+            torque[i, j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
+            command[i, j] = u[j]
+            traction_force[i, j] = s[S_GROUND_IMPULSE + j] / dt
         slip_velocity(s, plant, batch.wheel_slip[i])
-        batch.saturated[i] = sat
-        measure(s, step + 1, plant, dt, batch.encoder_count[i], history)
-        err = observe(s, step + 1, batch.traj[i], key, config, plant, history, obs, ref_pose, ref)
-        ephi = wrap_angle(ref_pose[2] - s[S_PHI])
-        batch.reward[i] = tracking_reward(err, ephi, effort, rate, config)
-        batch.status[i] = STATUS_ERROR_BOUND if err > config[CFG_ERROR_BOUND] else STATUS_OK
+        saturated[i] = sat
+        measure(s, step + 1, plant, dt, encoder_count[i], row_history)
+        err = observe(s, step + 1, traj, key, config, plant, row_history, row_obs, row_ref_pose, ref)
+        ephi = wrap_angle(row_ref_pose[2] - s[S_PHI])
+        reward[i] = tracking_reward(err, ephi, effort, rate, config)
+        status[i] = STATUS_ERROR_BOUND if err > config[CFG_ERROR_BOUND] else STATUS_OK
 
 
 #: Batches at least this large are stepped by :func:`step_batch_parallel`.

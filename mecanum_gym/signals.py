@@ -135,21 +135,20 @@ def smooth_disturbance(dist: np.ndarray, t: float, t_piece: float, out: np.ndarr
     """
     for j in range(4):
         out[j] = 0.0
-    for k in range(dist.shape[0]):
-        row = dist[k]
-        kind = int(row[0])
+    for k in range(dist.shape[0]):  # dist[k, c], not a row view: a view costs reference counting
+        kind = int(dist[k, 0])
         if kind not in DIST_KINDS:
             raise ValueError("unknown disturbance kind in a disturbance row")
-        if kind in (DIST_NONE, DIST_WHITE_NOISE) or not row[4] <= t_piece <= row[5]:
+        if kind in (DIST_NONE, DIST_WHITE_NOISE) or not dist[k, 4] <= t_piece <= dist[k, 5]:
             continue
         if kind == DIST_SINE:
-            value = row[1] * math.sin(row[2] * t + row[3])
+            value = dist[k, 1] * math.sin(dist[k, 2] * t + dist[k, 3])
         elif kind == DIST_RECT:
-            value = row[1]
+            value = dist[k, 1]
         else:  # DIST_SQUARE_WAVE
-            value = row[1] if math.sin(row[2] * t_piece + row[3]) >= 0.0 else -row[1]
+            value = dist[k, 1] if math.sin(dist[k, 2] * t_piece + dist[k, 3]) >= 0.0 else -dist[k, 1]
         for j in range(4):
-            out[j] += value * row[6 + j]
+            out[j] += value * dist[k, 6 + j]
 
 
 @_inline
@@ -160,19 +159,18 @@ def next_edge(dist: np.ndarray, ta: float, tb: float) -> float:
     """
     best = tb
     for k in range(dist.shape[0]):
-        row = dist[k]
-        kind = int(row[0])
+        kind = int(dist[k, 0])
         if kind in (DIST_NONE, DIST_WHITE_NOISE):
             continue
-        for edge in (row[4], row[5]):
+        for edge in (dist[k, 4], dist[k, 5]):
             if ta < edge < best:
                 best = edge
-        w = row[2]
+        w = dist[k, 2]
         if kind == DIST_SQUARE_WAVE and w != 0.0:
             # zeros of sin(w t + phase): t = (j pi - phase) / w, the first one after ta
-            turns = (w * ta + row[3]) / math.pi
+            turns = (w * ta + dist[k, 3]) / math.pi
             j = math.floor(turns) + 1.0 if w > 0.0 else math.ceil(turns) - 1.0
-            zero = (j * math.pi - row[3]) / w
+            zero = (j * math.pi - dist[k, 3]) / w
             if ta < zero < best:
                 best = zero
     return best
@@ -184,9 +182,8 @@ def held_noise(dist: np.ndarray, t: float, key: np.uint64, step: np.int64, out: 
     for j in range(4):
         out[j] = 0.0
     for k in range(dist.shape[0]):
-        row = dist[k]
-        if int(row[0]) != DIST_WHITE_NOISE or not row[4] <= t < row[5]:
+        if int(dist[k, 0]) != DIST_WHITE_NOISE or not dist[k, 4] <= t < dist[k, 5]:
             continue
         for j in range(4):
-            if row[6 + j] != 0.0:
-                out[j] += row[1] * row[6 + j] * counter_normal(key, step, 4 * k + j)
+            if dist[k, 6 + j] != 0.0:
+                out[j] += dist[k, 1] * dist[k, 6 + j] * counter_normal(key, step, 4 * k + j)
