@@ -29,7 +29,7 @@ from mecanum_gym.layout import (
 )
 
 #: Sweeps of :func:`coulomb_step`'s coordinate descent at most (it stops when a sweep changes
-#: no speed by more than ``COULOMB_TOLERANCE`` rad/s, or earlier with the exact solution).
+#: no speed by more than ``COULOMB_TOLERANCE`` rad/s).
 COULOMB_SWEEPS = 200
 COULOMB_TOLERANCE = 1e-12
 
@@ -99,51 +99,6 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
 
 
 @_jit
-def _stick_slip_solution(x: np.ndarray, plant: np.ndarray, momentum: np.ndarray, threshold: float) -> bool:
-    """Replace the wheel speeds by the exact minimiser of :func:`coulomb_step` if it has their pattern.
-
-    For the pattern of ``x``'s speeds (which wheels are at rest, which way the others turn) the
-    optimality conditions are linear: ``(M w)_j = (M w*)_j - threshold sign(w_j)`` on the turning
-    wheels, ``w_j = 0`` on the others. Solves them (``momentum`` holds ``M w*``) and writes the
-    solution if it keeps the pattern's signs and each wheel at rest has ``|(M w* - M w)_j| <=
-    threshold``: then it is the minimiser (the problem is strictly convex). Returns whether it did.
-    """
-    a = np.empty(20)  # the system (4 x 4, row-major) and its right-hand side
-    for i in range(4):
-        turning = x[S_WHEEL_SPEED + i] != 0.0
-        for j in range(4):
-            both = turning and x[S_WHEEL_SPEED + j] != 0.0
-            a[4 * i + j] = plant[P_INERTIA + 4 * i + j] if both else (1.0 if i == j else 0.0)
-        sign = 1.0 if x[S_WHEEL_SPEED + i] > 0.0 else -1.0
-        a[16 + i] = momentum[i] - threshold * sign if turning else 0.0
-    # symmetric positive definite (a principal block of M beside an identity): no pivoting
-    for p in range(4):
-        for i in range(p + 1, 4):
-            f = a[4 * i + p] / a[5 * p]
-            for j in range(p + 1, 4):
-                a[4 * i + j] -= f * a[4 * p + j]
-            a[16 + i] -= f * a[16 + p]
-    for i in range(3, -1, -1):
-        acc = a[16 + i]
-        for j in range(i + 1, 4):
-            acc -= a[4 * i + j] * a[16 + j]
-        a[16 + i] = acc / a[5 * i]
-    for i in range(4):
-        w, new = x[S_WHEEL_SPEED + i], a[16 + i]
-        if w != 0.0 and (new == 0.0 or (new > 0.0) != (w > 0.0)):
-            return False
-        if w == 0.0:
-            residual = momentum[i]
-            for k in range(4):
-                residual -= plant[P_INERTIA + 4 * i + k] * a[16 + k]
-            if abs(residual) > threshold:
-                return False
-    for i in range(4):
-        x[S_WHEEL_SPEED + i] = a[16 + i]
-    return True
-
-
-@_jit
 def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
     """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
 
@@ -152,33 +107,31 @@ def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
     set-valued sign at rest. A wheel whose other torques stay below ``F_c`` stops exactly and
     stays at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of angular momentum and
     does not reverse; the kinetic energy never rises (the step is the proximal map of a convex
-    function that is least at rest). Sweeps of coordinate descent with soft thresholding find
-    which wheels stop and which way the others turn; after each sweep the exact minimiser of that
-    pattern is tried (:func:`_stick_slip_solution`) and kept once it satisfies the optimality
-    conditions, which it does as soon as the pattern is right (the descent alone converges
-    slowly: ``M`` couples the wheels strongly through the body).
+    function that is least at rest). Solved by coordinate descent with soft thresholding, exact
+    at convergence.
     """
     fc = plant[P_COULOMB]
     if fc <= 0.0:
         return
     threshold = h * fc
-    momentum = np.empty(4)  # M w*
-    for j in range(4):
-        acc = 0.0
-        for k in range(4):
-            acc += plant[P_INERTIA + 4 * j + k] * x[S_WHEEL_SPEED + k]
-        momentum[j] = acc
+    w0 = x[S_WHEEL_SPEED]
+    w1 = x[S_WHEEL_SPEED + 1]
+    w2 = x[S_WHEEL_SPEED + 2]
+    w3 = x[S_WHEEL_SPEED + 3]
+    start = (w0, w1, w2, w3)
     for _ in range(COULOMB_SWEEPS):
         change = 0.0
         for j in range(4):
             # g = M_jj w*_j - sum_{k != j} M_jk (w_k - w*_k) = (M w*)_j - sum_{k != j} M_jk w_k
-            g = momentum[j]
+            g = 0.0
             for k in range(4):
+                m = plant[P_INERTIA + 4 * j + k]
+                g += m * start[k]
                 if k != j:
-                    g -= plant[P_INERTIA + 4 * j + k] * x[S_WHEEL_SPEED + k]
+                    g -= m * x[S_WHEEL_SPEED + k]
             mjj = plant[P_INERTIA + 5 * j]
             new = math.copysign(max(abs(g) - threshold, 0.0), g) / mjj
             change = max(change, abs(new - x[S_WHEEL_SPEED + j]))
             x[S_WHEEL_SPEED + j] = new
-        if change <= COULOMB_TOLERANCE or _stick_slip_solution(x, plant, momentum, threshold):
+        if change <= COULOMB_TOLERANCE:
             return
