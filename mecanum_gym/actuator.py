@@ -34,6 +34,9 @@ COULOMB_SWEEPS = 200
 COULOMB_TOLERANCE = 1e-12
 
 _jit = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+_inline = njit(fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -72,7 +75,7 @@ def torque_speed_line(torque: float, speed: float, plant: np.ndarray) -> float:
     return min(torque, available) if torque > 0.0 else max(torque, -available)
 
 
-@_jit
+@_inline
 def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The actuator's part of ``dx/dt``; writes the motor torque of each wheel to ``out[S_IMPULSE:]``.
 
@@ -82,6 +85,7 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
     from ``out[S_IMPULSE:]`` (their integral over the period is the mean torque of ``info``).
     """
     tau = plant[P_TIME_CONSTANT]
+    line = plant[P_NO_LOAD_SPEED] > 0.0
     for j in range(4):
         if tau > 0.0:
             applied = x[S_MOTOR_TORQUE + j]
@@ -90,7 +94,7 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
             applied = u[U_TORQUE + j]
             out[S_MOTOR_TORQUE + j] = 0.0
         speed = x[S_WHEEL_SPEED + j]
-        out[S_IMPULSE + j] = torque_speed_line(applied, speed, plant)
+        out[S_IMPULSE + j] = torque_speed_line(applied, speed, plant) if line else applied
         out[S_WHEEL_ANGLE + j] = speed
 
 
