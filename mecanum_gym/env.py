@@ -9,14 +9,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from mecanum_gym.interface import ControlInterface, split_kwargs
+from mecanum_gym.interface import ControlInterface, check_real_dtype, split_kwargs
 from mecanum_gym.layout import STATUS_OK
 from mecanum_gym.observation import observation_space
 from mecanum_gym.scenarios import Scenario
 from mecanum_gym.simulator import BatchSimulator
-
-#: ``dtype.kind`` of the real numbers an action may be given in (signed and unsigned integers, floats).
-_REAL_KINDS = frozenset("iuf")
 
 __all__ = ["MecanumTrackEnv"]
 
@@ -224,8 +221,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
             raise ValueError(
                 f"action must have shape (4,) (four normalised wheel torques), got {action.shape}"
             )
-        if action.dtype.kind not in _REAL_KINDS:
-            raise ValueError(f"action must be real numbers, got dtype {action.dtype}")
+        check_real_dtype(action, "action")
         sim = self.sim
         sim.step(action[None])
         batch = sim.batch

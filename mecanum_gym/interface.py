@@ -5,13 +5,28 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
+import numpy as np
+
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import Scenario, make_scenario
 from mecanum_gym.simulator import SimulationConfig
 
-__all__ = ["ControlInterface", "split_kwargs"]
+__all__ = ["ControlInterface", "check_real_dtype", "split_kwargs"]
 
 _CONFIG_KEYS = frozenset(f.name for f in fields(SimulationConfig))
+
+
+#: ``dtype.kind`` of the real numbers an action may be given in (signed and unsigned integers, floats).
+_REAL_KINDS = frozenset("iuf")
+
+
+def check_real_dtype(array: np.ndarray, name: str) -> None:
+    """Refuse an action array that does not hold real numbers (booleans, complex, strings, objects...).
+
+    :raises ValueError: naming ``name`` and the dtype.
+    """
+    if array.dtype.kind not in _REAL_KINDS:
+        raise ValueError(f"{name} must be real numbers, got dtype {array.dtype}")
 
 
 def split_kwargs(

@@ -19,7 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from mecanum_gym.interface import ControlInterface, split_kwargs
+from mecanum_gym.interface import ControlInterface, check_real_dtype, split_kwargs
 from mecanum_gym.observation import observation_space
 from mecanum_gym.scenarios import Scenario, reset_options
 from mecanum_gym.simulator import BatchSimulator
@@ -185,8 +185,7 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             raise TypeError(f"Unable to iterate over the following elements: {actions}")
         if actions.shape != (self.num_envs, 4):
             raise ValueError(f"actions must have shape ({self.num_envs}, 4), got {actions.shape}")
-        if not np.issubdtype(actions.dtype, np.number) or np.issubdtype(actions.dtype, np.complexfloating):
-            raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
+        check_real_dtype(actions, "actions")
         restart = np.flatnonzero(self._autoreset)
         self.sim.step(actions, ~self._autoreset if restart.size else None)
         if restart.size:

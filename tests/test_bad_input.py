@@ -1,5 +1,7 @@
 """Bad input gets a ValueError that names the problem, never a NaN or a crash deep in numpy."""
 
+import re
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -36,6 +38,21 @@ def test_bad_actions_raise_and_leave_the_state_unchanged(
     np.testing.assert_array_equal(env.sim.state, before)
     obs, *_ = env.step(np.zeros(4, dtype=np.float32))  # still usable
     assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize("dtype", ["<U1", "complex128", "bool", "timedelta64[s]", "object"])
+def test_the_single_and_the_vector_env_refuse_the_same_non_real_actions(dtype: str) -> None:
+    from mecanum_gym.vector_env import MecanumTrackVectorEnv
+
+    single = MecanumTrackEnv()
+    single.reset(seed=0)
+    vector = MecanumTrackVectorEnv(num_envs=2)
+    vector.reset(seed=0)
+    message = f"real numbers, got dtype {np.dtype(dtype)}"
+    with pytest.raises(ValueError, match=re.escape(f"action must be {message}")):
+        single.step(np.zeros(4, dtype=dtype))
+    with pytest.raises(ValueError, match=re.escape(f"actions must be {message}")):
+        vector.step(np.zeros((2, 4), dtype=dtype))
 
 
 def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
