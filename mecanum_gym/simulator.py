@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -226,13 +227,19 @@ class BatchSimulator:
         return {**self.__dict__, "_compiled": None, "_info_rows": {}}
 
     def _kernels(self) -> tuple[Callable[..., int], Callable[..., None]]:
-        """The compiled :func:`~mecanum_gym.kernel.first_bad_action` and step for this batch's arrays."""
+        """The compiled :func:`~mecanum_gym.kernel.first_bad_action` and step for this batch's arrays.
+
+        The step is called as ``step(rows, action, batch)``: the parallel kernel for a batch of
+        :data:`~mecanum_gym.kernel.PARALLEL_MIN_ROWS` rows or more, else the serial one over every row.
+        """
         if self._compiled is None:
             b, rows, action = self.batch, self.all_rows, self._action
+            step: Callable[..., None]
             if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
                 step = compiled(kernel.step_batch_parallel, rows, action, b)
             else:
-                step = compiled(kernel.step_rows, 0, self.num_rows, rows, action, b)
+                serial = compiled(kernel.step_rows, 0, self.num_rows, rows, action, b)
+                step = partial(serial, 0, self.num_rows)
             self._compiled = compiled(kernel.first_bad_action, rows, action), step
         return self._compiled
 
@@ -352,10 +359,7 @@ class BatchSimulator:
         if bad >= 0:
             where = f" in row {bad}" if self.num_rows > 1 else ""
             raise ValueError(f"action must be finite, got {action[bad].tolist()}{where}")
-        if self.num_rows >= kernel.PARALLEL_MIN_ROWS:
-            step(rows, self._action, self.batch)
-        else:
-            step(0, self.num_rows, rows, self._action, self.batch)
+        step(rows, self._action, self.batch)
 
     @property
     def terminated(self) -> NDArray[np.bool_]:
