@@ -246,7 +246,7 @@ def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarra
 
 @_inline
 def _log_cosh_change(a: float, delta: float) -> float:
-    """``log cosh(a + delta) - log cosh(a)`` without cancellation, from ``tanh a``... given ``a``.
+    """``log cosh(a + delta) - log cosh(a)``, without the cancellation of the difference.
 
     ``log(cosh delta + tanh(a) sinh delta)``, written as ``log1p(2 sinh^2(delta / 2) + tanh(a) sinh
     delta)`` for the small changes of Newton's last steps; directly beyond ``|delta| = 20``.
