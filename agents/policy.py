@@ -36,8 +36,10 @@ from agents.residual import (
     BasePolicy,
     ResidualComposition,
     ResidualWrapper,
+    check_reference_shift,
     check_scale,
     make_base_policy,
+    residual_action_size,
 )
 from agents.residual_vec import residual_vec_env
 from agents.training_reward import TrackingReward
@@ -51,6 +53,7 @@ __all__ = [
     "LearnedPolicy",
     "PolicySpec",
     "ResidualSpec",
+    "action_shape",
     "load_policy",
     "make_env",
     "make_training_envs",
@@ -70,6 +73,9 @@ class ResidualSpec:
     :param observe_base: the agent observes the base action too.
     :param history: the agent observes the last ``history`` applied actions and measurements
         (:class:`agents.history.ObservationHistory`); 0 in descriptions saved before it existed.
+    :param reference_shift: the agent may also shift the reference the base controller tracks, by
+        up to this much (m and rad; see :class:`agents.residual.ResidualComposition`); 0: torques
+        only, as in descriptions saved before it existed.
     """
 
     base: str = "nnasmc"
@@ -77,6 +83,7 @@ class ResidualSpec:
     scale: float = DEFAULT_SCALE
     observe_base: bool = False
     history: int = 0
+    reference_shift: float = 0.0
 
     def __post_init__(self) -> None:
         import baselines
@@ -97,6 +104,7 @@ class ResidualSpec:
         if not isinstance(self.observe_base, bool):
             raise ValueError(f"residual observe_base must be true or false, got {self.observe_base!r}")
         object.__setattr__(self, "history", check_history(self.history))
+        object.__setattr__(self, "reference_shift", check_reference_shift(self.reference_shift))
 
     @classmethod
     def from_dict(cls, values: Any) -> ResidualSpec:
@@ -122,7 +130,7 @@ def make_env(
         return env
     return ResidualWrapper(
         env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base,
-        history=residual.history, reward=reward,
+        history=residual.history, reward=reward, reference_shift=residual.reference_shift,
     )  # fmt: skip
 
 
@@ -156,6 +164,7 @@ def make_training_envs(
     venv = residual_vec_env(
         num_envs, env_kwargs, residual.base, residual.base_options, residual.scale, residual.observe_base,
         seed=seed, physical_info=False, history=residual.history, reward=reward,
+        reference_shift=residual.reference_shift,
     )  # fmt: skip
     return VecMonitor(venv)
 
@@ -166,6 +175,13 @@ def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
         return (OBS_SIZE,)
     history = ObservationHistory(residual.history)
     return (OBS_SIZE + (ACTION_SIZE if residual.observe_base else 0) + history.size,)
+
+
+def action_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
+    """The agent's action shape: the env's torques, plus the reference shift if the residual has one."""
+    if residual is None:
+        return (ACTION_SIZE,)
+    return (residual_action_size(residual.reference_shift),)
 
 
 @dataclass(frozen=True)
@@ -273,7 +289,7 @@ class LearnedPolicy:
         if residual is not None:
             base = make_base_policy(residual.base, env, residual.base_options)
             self.composition = ResidualComposition(
-                base, residual.scale, residual.observe_base, residual.history
+                base, residual.scale, residual.observe_base, residual.history, residual.reference_shift
             )
         self._layers_of: object = None  # the policy object whose actor layers _layers lists
         self._layers: list[Layer] | None = None
@@ -371,11 +387,11 @@ def load_policy(path: str | Path, env: Any = None) -> LearnedPolicy:
         spec = PolicySpec.from_dict(json.loads(json_path.read_text()))
     except (json.JSONDecodeError, TypeError) as error:
         raise ValueError(f"{json_path} is not a valid policy description: {error}") from error
-    expected = observation_shape(spec.residual)
-    if spec.observation_shape != expected or spec.action_shape != (ACTION_SIZE,):
+    expected = observation_shape(spec.residual), action_shape(spec.residual)
+    if (spec.observation_shape, spec.action_shape) != expected:
         raise ValueError(
             f"{json_path} declares observation shape {spec.observation_shape} and action shape "
-            f"{spec.action_shape}; its residual settings need {expected} and {(ACTION_SIZE,)}"
+            f"{spec.action_shape}; its residual settings need {expected[0]} and {expected[1]}"
         )
     model = algorithm_class(spec.algorithm).load(zip_path, device="cpu")
     got = (tuple(model.observation_space.shape or ()), tuple(model.action_space.shape or ()))

@@ -1,7 +1,8 @@
 """Residual control: a learned correction added to a scripted controller's action.
 
 The composition ``a = clip(a_base + scale * a_residual, -1, 1)`` and the extension of the
-observation with the base action are defined here once, batched (:class:`ResidualComposition`);
+observation with the base action are defined here once, batched (:class:`ResidualComposition`),
+with an optional second channel: a shift of the reference the base controller tracks.
 :class:`ResidualWrapper` (one env) and :class:`agents.residual_vec.ResidualVecEnv` (the native
 vector env) compose env-side for training, :class:`agents.policy.LearnedPolicy` policy-side for
 evaluation.
@@ -27,6 +28,8 @@ from mecanum_gym.specs import check_real
 
 __all__ = [
     "DEFAULT_SCALE",
+    "SHIFTED_ENTRIES",
+    "TORQUE_SIZE",
     "BasePolicy",
     "ResidualComposition",
     "ResidualWrapper",
@@ -41,6 +44,12 @@ __all__ = [
 #: it, yet small next to the base controller's authority, so that uniform random residuals (SB3's
 #: off-policy warm-up) perturb but do not destabilise the scripted controller.
 DEFAULT_SCALE = 0.2
+
+#: Entries of the residual action that are torques (the env's action).
+TORQUE_SIZE = 4
+#: The observation entries a reference shift moves: the pose errors ``err_x``, ``err_y``,
+#: ``err_phi`` ("reference minus measured"), so that the base controller tracks the shifted pose.
+SHIFTED_ENTRIES = (0, 1, 2)
 
 
 class BasePolicy(Policy, Protocol):
@@ -90,6 +99,21 @@ def check_scale(scale: float) -> float:
     return float(scale)
 
 
+def check_reference_shift(shift: float) -> float:
+    """``shift`` as a float.
+
+    :raises ValueError: not a finite number >= 0.
+    """
+    if check_real(shift, "residual reference_shift") < 0.0:
+        raise ValueError(f"residual reference_shift must be >= 0, got {shift!r}")
+    return float(shift)
+
+
+def residual_action_size(reference_shift: float) -> int:
+    """The residual action's size: 4 torques, then 3 reference shifts if ``reference_shift > 0``."""
+    return TORQUE_SIZE + (len(SHIFTED_ENTRIES) if reference_shift > 0.0 else 0)
+
+
 def make_base_policy(
     base: str | BasePolicy, env: Any, options: Mapping[str, Any] | None = None
 ) -> BasePolicy:
@@ -123,21 +147,41 @@ class ResidualComposition:
     ``observe_base``), then the history features of :class:`agents.history.ObservationHistory`
     (``history * 11``).
 
+    With ``reference_shift`` > 0 the residual action has 3 more entries, ``r_s`` in ``[-1, 1]``:
+    the base controller tracks the reference moved by ``reference_shift * r_s`` (m in x and y, rad
+    in heading, world frame), that is, it sees the pose errors :data:`SHIFTED_ENTRIES` plus the
+    shift. A shift chosen at one step applies from the next observation on (the base action of a
+    step is computed before the agent acts), and is zero at an episode's start. An integrating
+    base controller drives its measured error to zero whatever torque is added to its own, so
+    a torque residual cannot move where it settles; a shift of its reference can (for example
+    by the distance the robot travels during the sensor latency).
+
     :param base: the base controller (batched ``predict`` and ``reset``).
     :param scale: residual authority as a fraction of the torque limit.
     :param observe_base: the agent's observation is followed by the base action.
     :param history: ``k``, the number of past applied actions and measurements observed.
+    :param reference_shift: the largest shift of the base controller's reference, m and rad (0: no
+        shift channel).
     :raises ValueError: a scale that is not a finite number > 0, a history that is not a whole
-        number >= 0.
+        number >= 0, a reference shift that is not a finite number >= 0.
     """
 
     def __init__(
-        self, base: BasePolicy, scale: float = DEFAULT_SCALE, observe_base: bool = False, history: int = 0
+        self,
+        base: BasePolicy,
+        scale: float = DEFAULT_SCALE,
+        observe_base: bool = False,
+        history: int = 0,
+        reference_shift: float = 0.0,
     ) -> None:
         self.base = base
         self.scale = check_scale(scale)
         self.observe_base = bool(observe_base)
         self.history = ObservationHistory(history)
+        self.reference_shift = check_reference_shift(reference_shift)
+        self.action_size = residual_action_size(self.reference_shift)
+        #: ``(B, 3)`` the shift the base controller sees at the next :meth:`observe`, or None.
+        self.shift: NDArray[np.float32] | None = None
         self.base_action: NDArray[np.float32] | None = None
         #: ``(B, 4)`` the actions of the last :meth:`compose`, and those of the step before (NaN
         #: rows where that step began an episode).
@@ -157,7 +201,7 @@ class ResidualComposition:
     def reset(self) -> None:
         """Clear the base controller's memory and the history: the next :meth:`observe` starts every row."""
         self.base.reset()
-        self.base_action = self.applied = self.previous_applied = None
+        self.base_action = self.applied = self.previous_applied = self.shift = None
 
     @property
     def has_memory(self) -> bool:
@@ -190,7 +234,9 @@ class ResidualComposition:
             starts = np.zeros(batch, dtype=bool)
         else:
             starts = np.asarray(episode_start, dtype=bool).reshape(batch)
-        action, _ = self.base.predict(observation, episode_start=episode_start, deterministic=True)
+        action, _ = self.base.predict(
+            self._shifted(observation, starts), episode_start=episode_start, deterministic=True
+        )
         self.base_action = np.asarray(action)
         self._starts = starts
         if self.history.length:
@@ -200,13 +246,30 @@ class ResidualComposition:
             return agent
         return np.concatenate([np.asarray(agent, dtype=np.float32), self.history.features()], axis=1)
 
+    def _shifted(self, observation: NDArray[np.floating], starts: NDArray[np.bool_]) -> NDArray[np.floating]:
+        """The base controller's view: the pose errors plus the shift in effect (none at a start)."""
+        shift = self.shift
+        if shift is None or shift.shape[0] != observation.shape[0]:
+            return observation
+        seen = np.array(observation, dtype=np.float32)
+        seen[:, list(SHIFTED_ENTRIES)] += np.where(starts[:, None], np.float32(0.0), shift)
+        return seen
+
     def compose(self, residual: NDArray[np.floating]) -> NDArray[np.float64]:
         """The applied actions (:func:`compose_action`) for a batch of residuals on the last base actions.
+
+        The torque entries are composed with the base actions; the reference-shift entries, if
+        any, are kept for the next :meth:`observe`.
 
         :raises RuntimeError: no base action yet (:meth:`observe` was not called).
         """
         if self.base_action is None:
             raise RuntimeError("compose() called before observe(): reset the env first")
+        residual = np.asarray(residual)
+        if self.reference_shift > 0.0:
+            shift = np.clip(np.asarray(residual[:, TORQUE_SIZE:], dtype=np.float32), -1.0, 1.0)
+            self.shift = np.float32(self.reference_shift) * shift
+            residual = residual[:, :TORQUE_SIZE]
         applied = compose_action(self.base_action, residual, self.scale)
         previous = self.applied
         if previous is None or previous.shape != applied.shape:
@@ -238,6 +301,8 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         (:class:`agents.history.ObservationHistory`).
     :param reward: a training reward that replaces the env's
         (:class:`agents.training_reward.TrackingReward`), or None for the env's.
+    :param reference_shift: the largest shift of the base controller's reference, m and rad; > 0
+        adds 3 action entries (see :class:`ResidualComposition`).
     """
 
     def __init__(
@@ -249,16 +314,16 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
         observe_base: bool = False,
         history: int = 0,
         reward: TrackingReward | None = None,
+        reference_shift: float = 0.0,
     ) -> None:
         super().__init__(env)
         self.composition = ResidualComposition(
-            make_base_policy(base, env.unwrapped, base_options), scale, observe_base, history
+            make_base_policy(base, env.unwrapped, base_options), scale, observe_base, history, reference_shift
         )
         self.reward = reward
-        observation_space, action_space = env.observation_space, env.action_space
-        assert isinstance(observation_space, spaces.Box) and isinstance(action_space, spaces.Box)
-        action_dim = int(np.prod(action_space.shape))
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
+        observation_space = env.observation_space
+        assert isinstance(observation_space, spaces.Box)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.composition.action_size,), dtype=np.float32)
         self.observation_space = self.composition.observation_space(observation_space)
 
     @property

@@ -59,6 +59,8 @@ class ResidualVecEnv(VecEnvWrapper):
     :param observe_base: append the base action (4 entries in [-1, 1]) to the observations.
     :param history: append the last ``history`` applied actions and measurements.
     :param reward: a training reward that replaces the env's, or None.
+    :param reference_shift: the largest shift of the base controller's reference, m and rad; > 0
+        adds 3 action entries (see :class:`agents.residual.ResidualComposition`).
     :raises ValueError: ``venv`` is not a :class:`NativeVecEnv`, a bad scale or bad options.
     """
 
@@ -73,6 +75,7 @@ class ResidualVecEnv(VecEnvWrapper):
         observe_base: bool = False,
         history: int = 0,
         reward: TrackingReward | None = None,
+        reference_shift: float = 0.0,
     ) -> None:
         if not isinstance(venv, NativeVecEnv):
             raise ValueError(
@@ -80,13 +83,13 @@ class ResidualVecEnv(VecEnvWrapper):
                 f"got {type(venv).__name__}"
             )
         base_policy = make_base_policy(base, venv.venv, base_options)
-        composition = ResidualComposition(base_policy, scale, observe_base, history)
+        composition = ResidualComposition(base_policy, scale, observe_base, history, reference_shift)
         observation_space = venv.observation_space
         assert isinstance(observation_space, spaces.Box)  # one robot's, of MecanumTrack-v0
         super().__init__(
             venv,
             observation_space=composition.observation_space(observation_space),
-            action_space=spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
+            action_space=spaces.Box(-1.0, 1.0, shape=(composition.action_size,), dtype=np.float32),
         )
         self.composition = composition
         self.native = venv
@@ -108,11 +111,12 @@ class ResidualVecEnv(VecEnvWrapper):
     def step_async(self, actions: NDArray[Any]) -> None:
         """Compose the residuals with the base actions of the last observations and send them.
 
-        :raises ValueError: actions not of shape ``(num_envs, 4)``.
+        :raises ValueError: actions not of shape ``(num_envs, action_size)``.
         """
         residual = np.asarray(actions)
-        if residual.shape != (self.num_envs, 4):
-            raise ValueError(f"residual actions must have shape ({self.num_envs}, 4), got {residual.shape}")
+        expected = (self.num_envs, self.composition.action_size)
+        if residual.shape != expected:
+            raise ValueError(f"residual actions must have shape {expected}, got {residual.shape}")
         self.venv.step_async(self.composition.compose(residual))
 
     def step_wait(self) -> VecEnvStepReturn:
@@ -176,6 +180,7 @@ def residual_vec_env(
     physical_info: bool = True,
     history: int = 0,
     reward: TrackingReward | None = None,
+    reference_shift: float = 0.0,
 ) -> ResidualVecEnv:
     """``num_envs`` residual robots in one native batch: the vectorised ``ResidualWrapper``.
 
@@ -190,8 +195,10 @@ def residual_vec_env(
         does not read them and runs faster without.
     :param history: append the last ``history`` applied actions and measurements.
     :param reward: a training reward that replaces the env's, or None.
+    :param reference_shift: the largest shift of the base controller's reference, m and rad.
     """
     venv = make_native_vec_env(num_envs, seed=seed, physical_info=physical_info, **dict(env_kwargs or {}))
     return ResidualVecEnv(
-        venv, base, base_options, scale=scale, observe_base=observe_base, history=history, reward=reward
-    )
+        venv, base, base_options, scale=scale, observe_base=observe_base, history=history, reward=reward,
+        reference_shift=reference_shift,
+    )  # fmt: skip

@@ -96,7 +96,8 @@ def step_side_by_side(
     """
     counts: Counter[str] = Counter()
     for t in range(steps):
-        actions = rng.uniform(-bound, bound, size=(ours.num_envs, 4)).astype(np.float32)
+        size = (ours.num_envs, *ours.action_space.shape)
+        actions = rng.uniform(-bound, bound, size=size).astype(np.float32)
         obs, rewards, dones, infos = ours.step(actions)
         ref_obs, ref_rewards, ref_dones, ref_infos = theirs.step(actions)
         assert_bitwise_equal(obs, ref_obs, f"step {t} observations")

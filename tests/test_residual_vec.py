@@ -34,6 +34,7 @@ VIEWS = {
     "plain": ({"observe_base": False}, 15),
     "base_action": ({"observe_base": True}, 19),
     "history": ({"observe_base": False, "history": 2}, 37),
+    "reference_shift": ({"observe_base": True, "history": 1, "reference_shift": 0.01}, 30),
     "base_history_reward": (
         {"observe_base": True, "history": 3, "reward": TrackingReward(effort_weight=0.1, rate_weight=0.2)},
         52,

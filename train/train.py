@@ -45,6 +45,7 @@ from agents.policy import (
     LearnedPolicy,
     PolicySpec,
     ResidualSpec,
+    action_shape,
     make_env,
     make_training_envs,
     observation_shape,
@@ -247,6 +248,7 @@ class TrainConfig:
             env=dict(self.env),
             residual=self.residual,
             observation_shape=observation_shape(self.residual),
+            action_shape=action_shape(self.residual),
         )
 
 

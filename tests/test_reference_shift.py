@@ -1,0 +1,159 @@
+"""The reference-shift channel of a residual agent, against the base controller on shifted observations."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3.common.env_util import make_vec_env
+
+import baselines
+from agents import PolicySpec, ResidualSpec, ResidualWrapper, load_policy, make_env, make_model, save_policy
+from agents.policy import action_shape, observation_shape
+from agents.residual import SHIFTED_ENTRIES, ResidualComposition, make_base_policy
+from agents.residual_vec import residual_vec_env
+from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.evaluation import evaluate
+from mecanum_gym.plant import Sensors
+from mecanum_gym.scenarios import SensorNoise, make_scenario
+from mecanum_gym.vector_env import MecanumTrackVectorEnv
+
+S2R = {"scenario": "randomized_s2r", "duration": 0.3}
+TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "smc_randomized_s2r.yaml"
+
+
+def test_a_zero_residual_with_a_shift_channel_is_the_base_controller_bit_for_bit() -> None:
+    wrapped = ResidualWrapper(MecanumTrackEnv(**S2R), "smc", scale=0.3, reference_shift=0.02)
+    assert wrapped.action_space.shape == (7,)
+    bare = MecanumTrackEnv(**S2R)
+    base = baselines.make("smc", bare)
+    for seed in (1, 2):
+        wrapped.reset(seed=seed)
+        obs, _ = bare.reset(seed=seed)
+        base.reset()
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = wrapped.step(np.zeros(7, dtype=np.float32))
+            obs, _, _, _, bare_info = bare.step(base.predict(obs)[0])
+            np.testing.assert_array_equal(info["torque_command"], bare_info["torque_command"])
+            done = terminated or truncated
+
+
+def test_the_base_controller_sees_the_last_shift_from_the_next_step_and_none_at_a_start() -> None:
+    """Three robots, random residuals, robot 1 flagged as starting an episode mid-way: the
+    composition's actions equal those of a second base controller fed the pose errors plus the
+    shift chosen one step earlier (zero at each start), with the torque residual added."""
+    venv = MecanumTrackVectorEnv(num_envs=3, scenario="randomized_s2r")
+    composition = ResidualComposition(make_base_policy("smc", venv), 0.25, reference_shift=0.02)
+    independent = baselines.make("smc", venv)
+    rng = np.random.default_rng(5)
+    obs, _ = venv.reset(seed=9)
+    starts = np.ones(3, dtype=bool)
+    shift = np.zeros((3, 3), dtype=np.float32)
+    for t in range(40):
+        if t == 20:
+            starts[1] = True
+        composition.observe(obs, starts)
+        seen = obs.copy()
+        seen[:, list(SHIFTED_ENTRIES)] += np.where(starts[:, None], 0.0, shift).astype(np.float32)
+        expected_base = independent.predict(seen, episode_start=starts)[0]
+        residual = rng.uniform(-1.5, 1.5, size=(3, 7))
+        applied = composition.compose(residual)
+        np.testing.assert_array_equal(
+            applied, np.clip(np.asarray(expected_base, np.float64) + 0.25 * residual[:, :4], -1, 1)
+        )
+        shift = (np.float32(0.02) * np.clip(residual[:, 4:].astype(np.float32), -1, 1)).astype(np.float32)
+        obs, _, _, _, _ = venv.step(applied)
+        starts = np.zeros(3, dtype=bool)
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), float("inf"), "0.02", None])
+def test_a_bad_reference_shift_is_refused_naming_it(bad: Any) -> None:
+    with pytest.raises(ValueError, match="reference_shift"):
+        ResidualSpec(base="smc", reference_shift=bad)
+    with pytest.raises(ValueError, match="reference_shift"):
+        ResidualWrapper(MecanumTrackEnv(**S2R), "smc", reference_shift=bad)
+
+
+def test_the_vector_env_refuses_torque_only_actions_when_it_has_a_shift_channel() -> None:
+    venv = residual_vec_env(2, S2R, "smc", reference_shift=0.02)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"shape \(2, 7\)"):
+        venv.step(np.zeros((2, 4), dtype=np.float32))
+
+
+def test_saved_policy_records_the_shift_and_load_policy_rebuilds_it(tmp_path: Path) -> None:
+    residual = ResidualSpec(base="smc", scale=0.3, history=1, reference_shift=0.02)
+    assert observation_shape(residual) == (15 + 11,) and action_shape(residual) == (7,)
+    venv = make_vec_env(lambda: make_env(S2R, residual), n_envs=1, seed=0)
+    model = make_model("ppo", venv, {"policy_kwargs": {"net_arch": [16], "log_std_init": 0.0}}, seed=0)
+    path = save_policy(model, tmp_path / "agent", PolicySpec("ppo", dict(S2R), residual, (26,), (7,)))
+    policy = load_policy(path)
+    wrapped = make_env(S2R, residual)
+    bare = MecanumTrackEnv(**S2R)
+    obs, _ = wrapped.reset(seed=3)
+    bare_obs, _ = bare.reset(seed=3)
+    start, done, shifted = True, False, 0
+    while not done:
+        residual_action = model.predict(obs, deterministic=True)[0]
+        shifted += bool(np.abs(residual_action[4:]).max() > 0)
+        action, _ = policy.predict(bare_obs, episode_start=np.array([start]))
+        start = False
+        obs, _, terminated, truncated, info = wrapped.step(residual_action)
+        bare_obs, _, _, _, bare_info = bare.step(action)
+        np.testing.assert_array_equal(info["torque_command"], bare_info["torque_command"])
+        done = terminated or truncated
+    assert shifted > 0, "the untrained model must use the shift channel for the test to mean anything"
+    # A description saved before the shift existed has none, and torque actions only.
+    description = json.loads(path.with_suffix(".json").read_text())
+    assert description["residual"]["reference_shift"] == 0.02 and description["action_shape"] == [7]
+    del description["residual"]["reference_shift"]
+    description["action_shape"] = [4]
+    assert PolicySpec.from_dict(description).residual.reference_shift == 0.0
+
+
+class LatencyShift:
+    """The tuned SMC with its reference moved back by the distance travelled in ``latency``."""
+
+    def __init__(self, env: Any, latency: float) -> None:
+        options = yaml.safe_load(TUNED.read_text())
+        base = make_base_policy("smc", env, options)
+        self.composition = ResidualComposition(base, 0.3, reference_shift=0.05)
+        self.latency = latency
+
+    def reset(self) -> None:
+        self.composition.reset()
+
+    def predict(
+        self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> Any:
+        self.composition.observe(obs, episode_start)
+        residual = np.zeros((obs.shape[0], 7))
+        residual[:, 4:6] = -self.latency * obs[:, 5:7] / 0.05  # minus the reference velocity x latency
+        return self.composition.compose(residual), state
+
+
+def test_a_shift_by_the_distance_travelled_in_the_latency_removes_the_latency_error() -> None:
+    """Under a 20 ms sensor latency alone, an integrating controller settles where its old
+    measurement meets the current reference: ahead of the reference by ``v * latency``. Shifting
+    its reference back by that much brings the true settled error back near the latency-free one."""
+    quiet = replace(
+        make_scenario("randomized"),
+        disturbances=(),
+        sensor_noise=SensorNoise(position=0.0, heading=0.0, wheel_speed=0.0),
+    )
+    late = replace(quiet, sensors=Sensors(latency=0.02))
+    seeds = range(3)
+
+    def settled(scenario: Any, latency: float) -> float:
+        result = evaluate(lambda env: LatencyShift(env, latency), scenario, seeds)
+        return float(np.mean([episode["settled_rmse"] for episode in result.episodes]))
+
+    without, with_latency, shifted = settled(quiet, 0.0), settled(late, 0.0), settled(late, 0.02)
+    assert with_latency > 2.0 * without
+    assert shifted < 0.3 * with_latency
