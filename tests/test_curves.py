@@ -24,6 +24,13 @@ def test_runs_are_grouped_by_name_without_the_seed(tmp_path: Path) -> None:
     assert groups == {"residual_sac": [runs[0], runs[2]], "sac": [runs[1]]}
 
 
+def test_sweep_trials_are_grouped_by_their_config() -> None:
+    tune = Path("runs/sweeps/a/tune")
+    runs = [tune / "residual_ppo_s0_ea40a_00000" / "run", tune / "residual_ppo_s1_ea40a_00001" / "run"]
+    runs.append(tune / "sac_s0_ea40a_00002" / "run")
+    assert group_runs(runs) == {"residual_ppo": runs[:2], "sac": runs[2:]}
+
+
 def test_read_evaluations_gives_the_columns(tmp_path: Path) -> None:
     run = write_run(tmp_path / "a_s0", [(0, 0.03), (100, 0.02)])
     log = read_evaluations(run)

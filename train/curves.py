@@ -48,11 +48,18 @@ def read_evaluations(run: str | Path) -> dict[str, NDArray[np.float64]]:
 
 
 def group_runs(runs: Sequence[str | Path]) -> dict[str, list[Path]]:
-    """Runs grouped by directory name without its ``_s<seed>`` suffix, in the order given."""
+    """Runs grouped by directory name without its ``_s<seed>`` suffix, in the order given.
+
+    The ``run`` folder of a ``mecanum-sweep`` trial is named by its trial's folder,
+    ``<config>_s<seed>_<trial id>``, without the trial id.
+    """
     groups: dict[str, list[Path]] = defaultdict(list)
     for run in runs:
         path = Path(run)
-        groups[re.sub(r"_s\d+$", "", path.name)].append(path)
+        name = path.name
+        if name == "run":
+            name = re.sub(r"_[0-9a-f]+_\d+$", "", path.parent.name)
+        groups[re.sub(r"_s\d+$", "", name)].append(path)
     return dict(groups)
 
 

@@ -1,6 +1,6 @@
 # Residual PPO on top of the tuned SMC of randomized_s2r (train/configs/tuned/smc_randomized_s2r.yaml,
 # mecanum-tune's best of family there; its options are copied below), trained on randomized_s2r,
-# with two channels: torques added to the tuned SMC's (0.3 of the torque limit), and a shift of the
+# with two channels: torques added to the tuned SMC's (0.1 of the torque limit), and a shift of the
 # reference the tuned SMC tracks (up to 2 cm and 0.02 rad, residual.reference_shift). The shift is
 # what a torque residual cannot do: the tuned SMC's integrators drive its measured error to zero
 # whatever torque is added, and under sensor latency the measured pose is an old one, so it settles
@@ -13,12 +13,12 @@
 # - Training episodes: 30 s with a 2 cm / 1 cm initial offset range instead of 30 cm / 0.2 rad,
 #   so that the reward is about the settled regime the comparison is on; the evaluation keeps the
 #   preset's offsets.
-# - Exploration noise std exp(-2.5) = 0.08 (0.7 N m after the 0.3 scale), rollouts of 512 steps
-#   per env.
+# - Exploration noise std exp(-2) = 0.14 (0.4 N m after the 0.1 scale, 2.7 mm of shift), rollouts
+#   of 512 steps per env; 3M steps.
 # What it gives: README, "Residual RL where the model is wrong".
 name: residual_ppo_s2r_shift
 algorithm: ppo
-timesteps: 5000000
+timesteps: 3000000
 seed: 0
 n_envs: 32
 env:
@@ -35,7 +35,7 @@ residual:
     outer_ki: 11.331654726418165
     outer_kp: 4.000645430995638
     switching: sat
-  scale: 0.3
+  scale: 0.1
   observe_base: true
   history: 4
   reference_shift: 0.02
@@ -61,7 +61,7 @@ hyperparameters:
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch: [128, 128]
-    log_std_init: -2.5
+    log_std_init: -2.0
 evaluation:
   every: 100000
   episodes: 8

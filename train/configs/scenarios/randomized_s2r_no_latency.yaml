@@ -1,0 +1,7 @@
+# randomized_s2r without its sensor latency (the rest drawn as in the preset), for the README's
+# section "Residual RL where the model is wrong": how much of the tuned SMC's settled error the
+# latency makes.
+base: randomized_s2r
+sensors:
+  latency: 0.0
+  encoder_counts: [512.0, 4096.0]
