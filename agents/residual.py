@@ -33,10 +33,12 @@ __all__ = [
     "BasePolicy",
     "ResidualComposition",
     "ResidualWrapper",
+    "check_reference_shift",
     "compose_action",
     "extend_observation",
     "extended_observation_space",
     "make_base_policy",
+    "residual_action_size",
 ]
 
 #: Default residual authority: 0.2 of the torque limit (6 N m at the 30 N m default), twice the

@@ -138,6 +138,7 @@ class LatencyShift:
         return self.composition.compose(residual), state
 
 
+@pytest.mark.slow
 def test_a_shift_by_the_distance_travelled_in_the_latency_removes_the_latency_error() -> None:
     """Under a 20 ms sensor latency alone, an integrating controller settles where its old
     measurement meets the current reference: ahead of the reference by ``v * latency``. Shifting
