@@ -9,6 +9,12 @@ process compiles the kernel again) and warns once, naming ``NUMBA_CACHE_DIR`` as
 :func:`compiled` looks up, once, the machine code a dispatcher runs for given argument types: a
 caller that passes arguments of those same types at every call (the simulator passes its own
 arrays) skips numba's type dispatch, which for a tuple of arrays costs more than a one-robot step.
+
+:func:`borrowed` gives compiled code a view of an array without numba's reference counting. numba
+counts the references to an array's memory atomically: every view made of it (a row ``a[i]``, a
+slice) and every array passed to a function that is not inlined costs an atomic increment and a
+decrement, which in the kernel's row loop cost more than the physics, and more again when threads
+share the array's counter.
 """
 
 from __future__ import annotations
@@ -18,8 +24,12 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numba
+import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["compiled", "njit"]
+__all__ = ["borrowed", "compiled", "njit"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -65,3 +75,37 @@ def compiled(function: Callable[..., Any], *args: Any) -> Callable[..., Any]:
     if compile_for is None:  # the JIT is disabled: a plain Python function
         return function
     return compile_for(tuple(numba.typeof(arg) for arg in args))
+
+
+def _borrow(typingctx: Any, array: Any) -> Any:
+    """The typing and code of :data:`borrowed` for numba: the array's fields, with no meminfo."""
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        source = make_array(array)(context, builder, value=args[0])
+        view = make_array(array)(context, builder)
+        populate_array(
+            view,
+            data=source.data,
+            shape=source.shape,
+            strides=source.strides,
+            itemsize=source.itemsize,
+            meminfo=None,
+        )
+        return view._getvalue()
+
+    return array(array), codegen
+
+
+def _same_array(array: np.ndarray) -> np.ndarray:
+    """:func:`borrowed` with the JIT disabled: the array itself."""
+    return array
+
+
+#: ``borrowed(array)``, in compiled code: a view of ``array`` (same type, data, shape and
+#: strides) that carries no reference to its memory, so that neither it nor any view made of it
+#: nor passing it to a function costs reference counting. It is valid only while ``array`` is
+#: alive: take it of an argument of the function (its caller holds the argument for the call),
+#: never of an array the function allocates or returns. With ``NUMBA_DISABLE_JIT=1``, ``array``.
+borrowed: Callable[[np.ndarray], np.ndarray] = _same_array if numba.config.DISABLE_JIT else intrinsic(_borrow)

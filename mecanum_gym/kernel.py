@@ -18,7 +18,7 @@ import numpy as np
 from mecanum_gym.actuator import delayed_command
 from mecanum_gym.body_dynamics import slip_velocity
 from mecanum_gym.integrator import WORK_COLS, WORK_ROWS, integrate_control_period
-from mecanum_gym.jit import njit
+from mecanum_gym.jit import borrowed, njit
 from mecanum_gym.layout import (
     CFG_DT,
     CFG_EFFORT_WEIGHT,
@@ -212,16 +212,30 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     whether some torque was at the limit. A row whose state would stop being finite keeps its
     last finite state and gets ``STATUS_NON_FINITE``.
     """
-    # every array once per call: an attribute of the batch or a row view costs reference counting
-    config, state, steps, plants, dists = batch.config, batch.state, batch.steps, batch.plant, batch.dist
-    keys, trajs, obs, reward, status = batch.keys, batch.traj, batch.obs, batch.reward, batch.status
-    ref_pose, command, torque, saturated = batch.ref_pose, batch.torque_command, batch.torque, batch.saturated
-    mean_dist, mean_windowed, delay_line = batch.mean_dist, batch.mean_windowed, batch.delay_line
-    history, encoder_count, traction_force = batch.history, batch.encoder_count, batch.traction_force
+    _step_rows(lo, hi, active, action, batch, np.empty((WORK_ROWS + 2, WORK_COLS)))
+
+
+@_jit
+def _step_rows(
+    lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: Batch, scratch: np.ndarray
+) -> None:
+    """:func:`step_rows` with ``scratch``, ``(WORK_ROWS + 2, WORK_COLS)``: the integrator's rows, then ours.
+
+    Every array is borrowed (:data:`~mecanum_gym.jit.borrowed`) once, here, where the caller holds
+    them all: the row views and the calls of the row loop then cost no reference counting.
+    """
+    b = borrowed
+    config, state, steps, plants = b(batch.config), b(batch.state), b(batch.steps), b(batch.plant)
+    trajs, dists, keys, obs = b(batch.traj), b(batch.dist), b(batch.keys), b(batch.obs)
+    reward, status, ref_pose = b(batch.reward), b(batch.status), b(batch.ref_pose)
+    command, torque, saturated = b(batch.torque_command), b(batch.torque), b(batch.saturated)
+    mean_dist, mean_windowed, delay_line = b(batch.mean_dist), b(batch.mean_windowed), b(batch.delay_line)
+    history, encoder_count = b(batch.history), b(batch.encoder_count)
+    wheel_slip, traction_force = b(batch.wheel_slip), b(batch.traction_force)
+    scratch = b(scratch)
     dt = config[CFG_DT]
     substeps = int(config[CFG_SUBSTEPS])
     limit = config[CFG_TORQUE_LIMIT]
-    scratch = np.empty((WORK_ROWS + 2, WORK_COLS))  # one allocation: the integrator's rows, then ours
     work = scratch[:WORK_ROWS]
     u, applied, noise = scratch[WORK_ROWS, :4], scratch[WORK_ROWS, 4:8], scratch[WORK_ROWS, 8:12]
     ref, saved = scratch[WORK_ROWS, 12:21], scratch[WORK_ROWS + 1, :STATE_SIZE]
@@ -276,7 +290,7 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
             torque[i, j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
             command[i, j] = u[j]
             traction_force[i, j] = s[S_GROUND_IMPULSE + j] / dt
-        slip_velocity(s, plant, batch.wheel_slip[i])
+        slip_velocity(s, plant, wheel_slip[i])
         saturated[i] = sat
         measure(s, step + 1, plant, dt, encoder_count[i], row_history)
         err = observe(s, step + 1, traj, key, config, plant, row_history, row_obs, row_ref_pose, ref)
