@@ -1,14 +1,20 @@
-"""The kernel imports and runs from a read-only install with no writable home (numba's cache)."""
+"""The numba helpers: the kernel imports and runs from a read-only install with no writable home
+(numba's cache); a borrowed view is the array it is taken of, compiled and with the JIT disabled."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numba
+import numpy as np
 import pytest
+
+from mecanum_gym.jit import borrowed
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mecanum_gym"
 
@@ -71,3 +77,60 @@ def test_no_writable_cache_folder_compiles_without_cache_and_warns_once(tmp_path
     finally:
         for path in [site / "mecanum_gym", *(site / "mecanum_gym").iterdir()]:
             path.chmod(0o755)
+
+
+@numba.njit
+def _number_rows_through_borrowed_views(a: np.ndarray) -> float:
+    """Write ``i + j`` into ``a[i, j]`` through row views of a borrowed view; the sum read back."""
+    view = borrowed(a)
+    total = 0.0
+    for i in range(view.shape[0]):
+        row = view[i]
+        for j in range(row.shape[0]):
+            row[j] = i + j
+        total += row.sum()
+    return total
+
+
+def test_borrowed_view_reads_and_writes_the_array_it_is_taken_of() -> None:
+    a = np.zeros((5, 3))
+    total = _number_rows_through_borrowed_views(a)
+    expected = np.add.outer(np.arange(5.0), np.arange(3.0))
+    np.testing.assert_array_equal(a, expected)
+    assert total == expected.sum()
+    # a strided (non-contiguous) array keeps its strides
+    b = np.zeros((5, 6))[:, ::2]
+    _number_rows_through_borrowed_views(b)
+    np.testing.assert_array_equal(b, expected)
+
+
+NO_JIT_SCRIPT = """
+import json
+import numpy as np
+import gymnasium as gym
+import mecanum_gym
+env = gym.make("MecanumTrack-v0", scenario="paper_s2r")
+env.reset(seed=3)
+for _ in range(3):
+    obs, *_ = env.step(np.full(4, 0.5, dtype=np.float32))
+print(json.dumps(obs.tolist()))
+"""
+
+
+@pytest.mark.slow
+def test_kernel_without_jit_steps_as_the_compiled_one() -> None:
+    """With ``NUMBA_DISABLE_JIT=1`` (``borrowed`` is then the array itself) the same steps."""
+    results = []
+    for disable in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
+        done = subprocess.run(
+            [sys.executable, "-c", NO_JIT_SCRIPT],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr
+        results.append(np.array(json.loads(done.stdout.strip().splitlines()[-1])))
+    np.testing.assert_allclose(results[1], results[0], rtol=1e-6, atol=1e-9)
