@@ -10,11 +10,10 @@ process compiles the kernel again) and warns once, naming ``NUMBA_CACHE_DIR`` as
 caller that passes arguments of those same types at every call (the simulator passes its own
 arrays) skips numba's type dispatch, which for a tuple of arrays costs more than a one-robot step.
 
-:func:`borrowed` gives compiled code a view of an array without numba's reference counting. numba
+:data:`borrowed` gives compiled code a view of an array without numba's reference counting. numba
 counts the references to an array's memory atomically: every view made of it (a row ``a[i]``, a
-slice) and every array passed to a function that is not inlined costs an atomic increment and a
-decrement, which in the kernel's row loop cost more than the physics, and more again when threads
-share the array's counter.
+slice) and every array a function takes costs an atomic increment and a decrement, which in the
+kernel's row loop cost more than the physics.
 """
 
 from __future__ import annotations
