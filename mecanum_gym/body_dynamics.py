@@ -78,7 +78,10 @@ from mecanum_gym.layout import (
 from mecanum_gym.robot import RobotParams, inverse_kinematics_matrix
 
 __all__ = [
+    "CONTACT_FORCE",
     "CONTACT_ITERATIONS",
+    "CONTACT_SLIP",
+    "CONTACT_TARGET",
     "CONTACT_TOLERANCE",
     "STEP_SCRATCH",
     "encode_body",
@@ -95,6 +98,17 @@ _SQRT1_2 = 1.0 / math.sqrt(2.0)
 #: (m/s) below which it stops.
 CONTACT_ITERATIONS = 40
 CONTACT_TOLERANCE = 1e-10
+#: Where :func:`solve_contact` reads the slips without the forces of the step (``c``), its first
+#: guess and the forces there, in its scratch array (4 entries each); it leaves the solution and its
+#: forces in the last two.
+CONTACT_TARGET = 0
+CONTACT_SLIP = 4
+CONTACT_FORCE = 8
+# the rest of the scratch: the slopes, residual and Newton step at the iterate, the same at the
+# trial point, the LU factors of the Newton matrix, the forces at the start of the step
+_SLOPE, _RESIDUAL, _STEP = 12, 16, 20
+_TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
+_LU, _START = 40, 56
 #: Scratch entries :func:`traction_euler_step` needs.
 STEP_SCRATCH = 60
 #: Halvings of the Newton step at most in the line search, and the Armijo constant.
@@ -153,13 +167,19 @@ def _net_torque(j: int, u: np.ndarray, out: np.ndarray) -> float:
 
 
 @_inline
+def _slip_at(x: np.ndarray, plant: np.ndarray, out: np.ndarray, at: int) -> None:
+    """``out[at:at+4] = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis."""
+    vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
+    out[at] = _SQRT1_2 * (-vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W]
+    out[at + 1] = _SQRT1_2 * (vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 1]
+    out[at + 2] = _SQRT1_2 * (-vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 2]
+    out[at + 3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
+
+
+@_inline
 def slip_velocity(x: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis, m/s."""
-    vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
-    out[0] = _SQRT1_2 * (-vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W]
-    out[1] = _SQRT1_2 * (vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 1]
-    out[2] = _SQRT1_2 * (-vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 2]
-    out[3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
+    _slip_at(x, plant, out, 0)
 
 
 @_inline
@@ -212,15 +232,15 @@ def newton_euler_derivative(
 
 
 @_inline
-def _add_contact_response(force: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """``out += B force``: the accelerations that roller-axis forces ``force`` give body and wheels."""
-    f1, f2, f3, f4 = force[0], force[1], force[2], force[3]
+def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np.ndarray) -> None:
+    """``out += B f``: the accelerations that roller-axis forces ``f = force[at:at+4]`` give body and wheels."""
+    f1, f2, f3, f4 = force[at], force[at + 1], force[at + 2], force[at + 3]
     out[_V] += _SQRT1_2 * (-f1 + f2 - f3 + f4) / plant[P_MASS]
     out[_V + 1] += _SQRT1_2 * (f1 + f2 + f3 + f4) / plant[P_MASS]
     out[_V + 2] += _SQRT1_2 * plant[P_LEVER] * (f1 - f2 - f3 + f4) / plant[P_YAW_INERTIA]
     arm = plant[P_RADIUS] * _SQRT1_2 / plant[P_WHEEL_INERTIA]
     for i in range(4):
-        out[_W + i] -= arm * force[i]
+        out[_W + i] -= arm * force[at + i]
 
 
 @_jit
@@ -229,18 +249,17 @@ def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarra
 
     The forces are ``-mu N tanh(s / s_0)`` of the slip velocities ``s`` (:func:`slip_velocity`).
     """
-    force = out[S_GROUND_IMPULSE : S_GROUND_IMPULSE + 4]
-    slip_velocity(x, plant, force)
+    _slip_at(x, plant, out, S_GROUND_IMPULSE)
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
     for i in range(4):
-        force[i] = -mu * plant[P_LOADS + i] * math.tanh(force[i] / scale)
+        out[S_GROUND_IMPULSE + i] = -mu * plant[P_LOADS + i] * math.tanh(out[S_GROUND_IMPULSE + i] / scale)
     out[_V] = x[_V + 2] * x[_V + 1]
     out[_V + 1] = -x[_V + 2] * x[_V]
     out[_V + 2] = 0.0
     iw, d = plant[P_WHEEL_INERTIA], plant[P_FRICTION]
     for i in range(4):
         out[_W + i] = (_net_torque(i, u, out) - d * x[_W + i]) / iw
-    _add_contact_response(force, plant, out)
+    _add_contact_response(out, S_GROUND_IMPULSE, plant, out)
     _pose_rates(x, out)
 
 
@@ -259,83 +278,85 @@ def _log_cosh_change(a: float, delta: float) -> float:
 
 
 @_inline
-def _contact_forces(s: np.ndarray, plant: np.ndarray, f: np.ndarray) -> None:
-    """``f = -mu N tanh(s / s_0)``: the contact forces at the slips ``s``."""
+def _contact_forces(work: np.ndarray, s: int, f: int, plant: np.ndarray) -> None:
+    """``work[f:f+4] = -mu N tanh(s / s_0)``: the contact forces at the slips ``work[s:s+4]``."""
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
     for i in range(4):
-        f[i] = -mu * plant[P_LOADS + i] * math.tanh(s[i] / scale)
+        work[f + i] = -mu * plant[P_LOADS + i] * math.tanh(work[s + i] / scale)
 
 
 @_inline
-def _contact_residual(
-    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, g: np.ndarray, r: np.ndarray
-) -> float:
+def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, g: int, r: int) -> float:
     """From the forces ``f`` at the slips ``s``: their slopes ``g`` and ``r = s - c - h K0 f``; max ``|r_i|``.
 
-    ``g_i = -(mu N_i / s_0) (1 - tanh^2)``, with ``tanh = -f_i / (mu N_i)`` (0 where ``mu N_i = 0``).
+    ``s``, ``f``, ``g`` and ``r`` are offsets of 4-vectors in ``work``, ``c`` is at
+    :data:`CONTACT_TARGET`. ``g_i = -(mu N_i / s_0) (1 - tanh^2)``, with ``tanh = -f_i / (mu N_i)``
+    (0 where ``mu N_i = 0``).
     """
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
     for i in range(4):
         bound = mu * plant[P_LOADS + i]
-        g[i] = (f[i] * f[i] / bound - bound) / scale if bound > 0.0 else 0.0
+        force = work[f + i]
+        work[g + i] = (force * force / bound - bound) / scale if bound > 0.0 else 0.0
     largest = 0.0
     for i in range(4):
         acc = 0.0
         for j in range(4):
-            acc += plant[P_CONTACT_GAIN + 4 * i + j] * f[j]
-        r[i] = s[i] - c[i] - h * acc
-        largest = max(largest, abs(r[i]))
+            acc += plant[P_CONTACT_GAIN + 4 * i + j] * work[f + j]
+        work[r + i] = work[s + i] - work[CONTACT_TARGET + i] - h * acc
+        largest = max(largest, abs(work[r + i]))
     return largest
 
 
 @_inline
-def solve_contact(
-    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, work: np.ndarray
-) -> None:
-    """``s`` <- the slips that solve ``s = c + h K0 f_c(s)``, ``f`` <- their forces, from the guess in ``s``.
+def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
+    """The slips that solve ``s = c + h K0 f_c(s)`` and their forces, in ``work``, from a first guess.
 
-    ``f`` holds the forces at the guess on entry.
-    Newton's method on the residual ``r = s - c - h K0 f_c(s)``: the step ``d`` solves ``(I - h K0
-    G) d = -r`` with ``G = diag(df_c/ds) <= 0``. The full step is taken if it halves ``max |r_i|``;
-    otherwise ``d``, which is also Newton's step on ``Phi`` (gradient ``K0^-1 r``, Hessian ``K0^-1
-    (I - h K0 G)``) and so a descent direction of it, is halved until ``Phi`` falls by the Armijo
-    fraction of its slope (the fall computed as a sum of differences, exact to round-off however
-    small): the safeguard that makes the iteration converge from any guess. Stops when every
-    ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is needed: every leading principal
-    minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))`` of a block of the symmetric
-    positive definite ``K0``, positive. ``work`` holds at least 44 entries of scratch.
+    On entry ``work`` holds ``c`` at :data:`CONTACT_TARGET`, the guess at :data:`CONTACT_SLIP` and
+    the forces at the guess at :data:`CONTACT_FORCE` (4 entries each); on return the solution and
+    its forces are in the last two. Newton's method on the residual ``r = s - c - h K0 f_c(s)``:
+    the step ``d`` solves ``(I - h K0 G) d = -r`` with ``G = diag(df_c/ds) <= 0``. The full step is
+    taken if it halves ``max |r_i|``; otherwise ``d``, which is also Newton's step on ``Phi``
+    (gradient ``K0^-1 r``, Hessian ``K0^-1 (I - h K0 G)``) and so a descent direction of it, is
+    halved until ``Phi`` falls by the Armijo fraction of its slope (the fall computed as a sum of
+    differences, exact to round-off however small): the safeguard that makes the iteration converge
+    from any guess. Stops when every ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is
+    needed: every leading principal minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))``
+    of a block of the symmetric positive definite ``K0``, positive. Scratch: ``work`` holds at least
+    :data:`STEP_SCRATCH` entries (offsets, not views: a view costs reference counting).
     """
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
     gain, inverse = P_CONTACT_GAIN, P_CONTACT_GAIN_INV
-    lu, d, r, g = work[0:16], work[16:20], work[20:24], work[24:28]
-    trial, r1, f1, g1 = work[28:32], work[32:36], work[36:40], work[40:44]
-    largest = _contact_residual(c, h, plant, s, f, g, r)
+    s, f, g, r, d = CONTACT_SLIP, CONTACT_FORCE, _SLOPE, _RESIDUAL, _STEP
+    trial, f1, g1, r1, lu = _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL, _LU
+    largest = _contact_residual(work, h, plant, s, f, g, r)
     for _ in range(CONTACT_ITERATIONS):
         if largest <= CONTACT_TOLERANCE:
             return
         for i in range(4):
             for j in range(4):
-                lu[4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * g[j]
+                work[lu + 4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * work[g + j]
         for p in range(4):
             for i in range(p + 1, 4):
-                lu[4 * i + p] /= lu[5 * p]
+                work[lu + 4 * i + p] /= work[lu + 5 * p]
                 for j in range(p + 1, 4):
-                    lu[4 * i + j] -= lu[4 * i + p] * lu[4 * p + j]
+                    work[lu + 4 * i + j] -= work[lu + 4 * i + p] * work[lu + 4 * p + j]
         for i in range(4):
-            d[i] = -r[i]
+            work[d + i] = -work[r + i]
             for j in range(i):
-                d[i] -= lu[4 * i + j] * d[j]
+                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
         for i in range(3, -1, -1):
             for j in range(i + 1, 4):
-                d[i] -= lu[4 * i + j] * d[j]
-            d[i] /= lu[5 * i]
+                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
+            work[d + i] /= work[lu + 5 * i]
         for i in range(4):
-            trial[i] = s[i] + d[i]
-        _contact_forces(trial, plant, f1)
-        next_largest = _contact_residual(c, h, plant, trial, f1, g1, r1)
+            work[trial + i] = work[s + i] + work[d + i]
+        _contact_forces(work, trial, f1, plant)
+        next_largest = _contact_residual(work, h, plant, trial, f1, g1, r1)
         if next_largest <= 0.5 * largest:
             for i in range(4):
-                s[i], f[i], g[i], r[i] = trial[i], f1[i], g1[i], r1[i]
+                work[s + i], work[f + i] = work[trial + i], work[f1 + i]
+                work[g + i], work[r + i] = work[g1 + i], work[r1 + i]
             largest = next_largest
             continue
         # Phi(s + a d) - Phi(s) = a (slope + h d.f) + a^2 d.K0^-1 d / 2 + h sum mu N s0 (log cosh change),
@@ -344,24 +365,24 @@ def solve_contact(
         for i in range(4):
             kr, kd = 0.0, 0.0
             for j in range(4):
-                kr += plant[inverse + 4 * i + j] * r[j]
-                kd += plant[inverse + 4 * i + j] * d[j]
-            slope += kr * d[i]
-            curvature += kd * d[i]
-            along += d[i] * f[i]
+                kr += plant[inverse + 4 * i + j] * work[r + j]
+                kd += plant[inverse + 4 * i + j] * work[d + j]
+            slope += kr * work[d + i]
+            curvature += kd * work[d + i]
+            along += work[d + i] * work[f + i]
         step = 1.0
         for _ in range(LINE_SEARCH_HALVINGS):
             fall = step * (slope + h * along) + 0.5 * step * step * curvature
             for i in range(4):
-                change = _log_cosh_change(s[i] / scale, step * d[i] / scale)
+                change = _log_cosh_change(work[s + i] / scale, step * work[d + i] / scale)
                 fall += h * mu * plant[P_LOADS + i] * scale * change
             if fall <= ARMIJO * step * slope:
                 break
             step *= 0.5
         for i in range(4):
-            s[i] += step * d[i]
-        _contact_forces(s, plant, f)
-        largest = _contact_residual(c, h, plant, s, f, g, r)
+            work[s + i] += step * work[d + i]
+        _contact_forces(work, s, f, plant)
+        largest = _contact_residual(work, h, plant, s, f, g, r)
 
 
 @_inline
@@ -376,25 +397,25 @@ def traction_euler_step(
     step. ``work`` holds at least :data:`STEP_SCRATCH` entries.
     """
     vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
-    start, force, slip, guess = work[44:48], work[48:52], work[52:56], work[56:60]
-    slip_velocity(x, plant, guess)
+    start = _START
+    _slip_at(x, plant, work, CONTACT_SLIP)
     for i in range(4):
-        start[i] = rates[S_GROUND_IMPULSE + i]
-        force[i] = start[i]
+        work[start + i] = rates[S_GROUND_IMPULSE + i]
+        work[CONTACT_FORCE + i] = work[start + i]
     for i in range(x.shape[0]):
         x[i] += h * rates[i]
     c, sn = math.cos(w * h), math.sin(w * h)  # the velocity products as the exact rotation
     x[_V] += c * vx + sn * vy - vx - h * w * vy
     x[_V + 1] += -sn * vx + c * vy - vy + h * w * vx
-    slip_velocity(x, plant, slip)
+    _slip_at(x, plant, work, CONTACT_TARGET)
     for i in range(4):  # P y* - h K0 f_start: the slips without the forces of the step
         for j in range(4):
-            slip[i] -= h * plant[P_CONTACT_GAIN + 4 * i + j] * start[j]
-    solve_contact(slip, h, plant, guess, force, work)
+            work[CONTACT_TARGET + i] -= h * plant[P_CONTACT_GAIN + 4 * i + j] * work[start + j]
+    solve_contact(h, plant, work)
     for i in range(4):
-        start[i] = h * (force[i] - start[i])
-        x[S_GROUND_IMPULSE + i] += start[i]
-    _add_contact_response(start, plant, x)
+        work[start + i] = h * (work[CONTACT_FORCE + i] - work[start + i])
+        x[S_GROUND_IMPULSE + i] += work[start + i]
+    _add_contact_response(work, start, plant, x)
     # the pose and the wheel angles by the trapezoid of the velocities at both ends of the step
     x[S_PHI] += 0.5 * h * (x[_V + 2] - w)
     for i in range(4):

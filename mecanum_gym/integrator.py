@@ -239,7 +239,8 @@ def traction_piece(
         _set_inputs(u, d, zero, inputs)
         derivative(t, x, inputs, plant, rates)
         traction_euler_step(x, rates, h, plant, scratch)
-        coulomb_step(x, plant, h)
+        if plant[P_COULOMB] > 0.0:
+            coulomb_step(x, plant, h)
 
 
 @_jit

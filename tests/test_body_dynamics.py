@@ -414,7 +414,14 @@ def test_normal_loads_are_the_static_shares_of_the_weight() -> None:
 
 
 def test_the_contact_solve_finds_the_one_solution_from_any_first_guess() -> None:
-    from mecanum_gym.body_dynamics import CONTACT_TOLERANCE, solve_contact
+    from mecanum_gym.body_dynamics import (
+        CONTACT_FORCE,
+        CONTACT_SLIP,
+        CONTACT_TARGET,
+        CONTACT_TOLERANCE,
+        STEP_SCRATCH,
+        solve_contact,
+    )
 
     sc = make_scenario("slippery", traction={"friction_coefficient": 0.4})
     sim = BatchSimulator(sc, SimulationConfig(), 1)
@@ -428,9 +435,12 @@ def test_the_contact_solve_finds_the_one_solution_from_any_first_guess() -> None
             c = rng.uniform(-3.0, 3.0, 4)
             answers = []
             for guess in (np.zeros(4), c.copy(), rng.uniform(-20.0, 20.0, 4)):
-                s = guess.copy()
-                f = -0.4 * loads * np.tanh(s / 0.02)
-                solve_contact(c, h, plant, s, f, np.zeros(64))
+                work = np.zeros(STEP_SCRATCH)
+                work[CONTACT_TARGET : CONTACT_TARGET + 4] = c
+                work[CONTACT_SLIP : CONTACT_SLIP + 4] = guess
+                work[CONTACT_FORCE : CONTACT_FORCE + 4] = -0.4 * loads * np.tanh(guess / 0.02)
+                solve_contact(h, plant, work)
+                s, f = work[CONTACT_SLIP : CONTACT_SLIP + 4], work[CONTACT_FORCE : CONTACT_FORCE + 4]
                 force = -0.4 * loads * np.tanh(s / 0.02)
                 np.testing.assert_allclose(f, force, rtol=1e-12, atol=1e-12)
                 assert np.abs(s - c - h * gain @ force).max() <= CONTACT_TOLERANCE
