@@ -20,12 +20,13 @@ and switches between sticking and sliding within a period. It is integrated by
 :func:`traction_euler_step`, a semi-implicit (IMEX) Euler step that treats the contact forces
 implicitly and the rest explicitly, the time stepping of rigid-body simulators with friction:
 
-    y* = y + h (f(y) - B f_c(P y)),   y+ = y* + h B f_c(P y+),
+    y* = y + h f(y),   y+ = y* + h B f_c(P y+),
 
-``P`` the slip (``s = P y``), ``f_c`` the contact law (diagonal, per wheel) and ``B`` how the
-forces move body and wheels. Writing ``s+ = P y+``, that is four equations for the four slips,
-``s+ = P y* + h K0 f_c(s+)`` with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per
-robot, the stationarity condition of the strictly convex function
+``f`` the rates without the contact (:func:`traction_derivative`), ``P`` the slip (``s = P y``),
+``f_c`` the contact law (diagonal, per wheel) and ``B`` how the forces move body and wheels.
+Writing ``s+ = P y+``, that is four equations for the four slips, ``s+ = P y* + h K0 f_c(s+)``
+with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per robot, the stationarity
+condition of the strictly convex function
 
     Phi(s) = (s - P y*)^T K0^-1 (s - P y*) / 2 + h sum_i mu N_i s_0 log cosh(s_i / s_0),
 
@@ -35,9 +36,9 @@ never adds energy through the contact: the kinetic energy changes by ``h f_c(s+)
 square from ``y*`` to ``y+``. The velocity-product terms are applied as the exact rotation of
 ``(v_x, v_y)`` by ``-w_z h``, which keeps their power zero, as in the equations.
 
-Every model writes the rate of ``S_GROUND_IMPULSE``, the ground's force along each roller axis:
-the contact law under ``traction``, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R /
-sqrt2) f`` under the rigid models.
+The ground's force along each roller axis is integrated in ``S_GROUND_IMPULSE``: by the slip
+model's step under ``traction`` (the force at the end of each step), as the rate that the rigid
+models write, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R / sqrt2) f``, under them.
 """
 
 from __future__ import annotations
@@ -81,9 +82,11 @@ __all__ = [
     "CONTACT_FORCE",
     "CONTACT_ITERATIONS",
     "CONTACT_SLIP",
+    "CONTACT_SLOPE",
     "CONTACT_TARGET",
     "CONTACT_TOLERANCE",
     "STEP_SCRATCH",
+    "contact_at",
     "encode_body",
     "ground_force_of_wheels",
     "newton_euler_derivative",
@@ -99,14 +102,15 @@ _SQRT1_2 = 1.0 / math.sqrt(2.0)
 CONTACT_ITERATIONS = 40
 CONTACT_TOLERANCE = 1e-10
 #: Where :func:`solve_contact` reads the slips without the forces of the step (``c``), its first
-#: guess and the forces there, in its scratch array (4 entries each); it leaves the solution and its
-#: forces in the last two.
+#: guess and the forces and their slopes there, in its scratch array (4 entries each); it leaves
+#: the solution's in the last three.
 CONTACT_TARGET = 0
 CONTACT_SLIP = 4
 CONTACT_FORCE = 8
-# the rest of the scratch: the slopes, residual and Newton step at the iterate, the same at the
-# trial point, the LU factors of the Newton matrix, the forces at the start of the step
-_SLOPE, _RESIDUAL, _STEP = 12, 16, 20
+# the rest of the scratch: the residual and Newton step at the iterate, the forces, slopes and
+# residual at the trial point, the LU factors of the Newton matrix, the impulses of the step
+CONTACT_SLOPE = 12
+_RESIDUAL, _STEP = 16, 20
 _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
 _LU, _START = 40, 56
 #: Scratch entries :func:`traction_euler_step` needs.
@@ -233,7 +237,7 @@ def newton_euler_derivative(
 
 @_inline
 def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np.ndarray) -> None:
-    """``out += B f``: the accelerations that roller-axis forces ``f = force[at:at+4]`` give body and wheels."""
+    """``out += B f``: the accelerations that the roller-axis forces ``f = force[at:at+4]`` give."""
     f1, f2, f3, f4 = force[at], force[at + 1], force[at + 2], force[at + 3]
     out[_V] += _SQRT1_2 * (-f1 + f2 - f3 + f4) / plant[P_MASS]
     out[_V + 1] += _SQRT1_2 * (f1 + f2 + f3 + f4) / plant[P_MASS]
@@ -245,21 +249,21 @@ def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np
 
 @_jit
 def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """The body and four wheels with slip; ``out[S_GROUND_IMPULSE:]`` gets the contact forces.
+    """The body and four wheels with slip, without the contact forces: the part of ``dx/dt`` that
+    :func:`traction_euler_step` takes explicitly.
 
-    The forces are ``-mu N tanh(s / s_0)`` of the slip velocities ``s`` (:func:`slip_velocity`).
+    The wheels' torques and viscous friction, the body's velocity-product terms and the pose rates;
+    the contact forces ``-mu N tanh(s / s_0)`` of the slip velocities (:func:`slip_velocity`) and
+    their rate of ``S_GROUND_IMPULSE`` are added by the step, implicitly (``out[S_GROUND_IMPULSE:]``
+    is 0 here).
     """
-    _slip_at(x, plant, out, S_GROUND_IMPULSE)
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    for i in range(4):
-        out[S_GROUND_IMPULSE + i] = -mu * plant[P_LOADS + i] * math.tanh(out[S_GROUND_IMPULSE + i] / scale)
     out[_V] = x[_V + 2] * x[_V + 1]
     out[_V + 1] = -x[_V + 2] * x[_V]
     out[_V + 2] = 0.0
     iw, d = plant[P_WHEEL_INERTIA], plant[P_FRICTION]
     for i in range(4):
         out[_W + i] = (_net_torque(i, u, out) - d * x[_W + i]) / iw
-    _add_contact_response(out, S_GROUND_IMPULSE, plant, out)
+        out[S_GROUND_IMPULSE + i] = 0.0
     _pose_rates(x, out)
 
 
@@ -278,26 +282,27 @@ def _log_cosh_change(a: float, delta: float) -> float:
 
 
 @_inline
-def _contact_forces(work: np.ndarray, s: int, f: int, plant: np.ndarray) -> None:
-    """``work[f:f+4] = -mu N tanh(s / s_0)``: the contact forces at the slips ``work[s:s+4]``."""
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray, inv_scale: float) -> None:
+    """The contact forces ``-mu N tanh(s / s_0)`` at the slips ``s`` and their slopes ``g``.
+
+    ``s``, ``f`` and ``g`` are offsets of 4-vectors in ``work``; ``g_i = -(mu N_i / s_0) (1 -
+    tanh^2)``; ``inv_scale`` is ``1 / s_0``.
+    """
+    mu = plant[P_MU]
     for i in range(4):
-        work[f + i] = -mu * plant[P_LOADS + i] * math.tanh(work[s + i] / scale)
+        bound = mu * plant[P_LOADS + i]
+        z = work[s + i] * inv_scale
+        e = math.expm1(-2.0 * abs(z))
+        slope = math.copysign(-e / (2.0 + e), z)
+        work[f + i] = -bound * slope
+        work[g + i] = -bound * inv_scale * (1.0 - slope * slope)
 
 
 @_inline
-def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, g: int, r: int) -> float:
-    """From the forces ``f`` at the slips ``s``: their slopes ``g`` and ``r = s - c - h K0 f``; max ``|r_i|``.
-
-    ``s``, ``f``, ``g`` and ``r`` are offsets of 4-vectors in ``work``, ``c`` is at
-    :data:`CONTACT_TARGET`. ``g_i = -(mu N_i / s_0) (1 - tanh^2)``, with ``tanh = -f_i / (mu N_i)``
-    (0 where ``mu N_i = 0``).
+def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, r: int) -> float:
+    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f`` (offsets in ``work``, ``c`` at
+    :data:`CONTACT_TARGET`); returns ``max |r_i|``.
     """
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    for i in range(4):
-        bound = mu * plant[P_LOADS + i]
-        force = work[f + i]
-        work[g + i] = (force * force / bound - bound) / scale if bound > 0.0 else 0.0
     largest = 0.0
     for i in range(4):
         acc = 0.0
@@ -310,35 +315,40 @@ def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: 
 
 @_inline
 def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
-    """The slips that solve ``s = c + h K0 f_c(s)`` and their forces, in ``work``, from a first guess.
+    """The slips that solve ``s = c + h K0 f_c(s)``, their forces and slopes, in ``work``, from a guess.
 
-    On entry ``work`` holds ``c`` at :data:`CONTACT_TARGET`, the guess at :data:`CONTACT_SLIP` and
-    the forces at the guess at :data:`CONTACT_FORCE` (4 entries each); on return the solution and
-    its forces are in the last two. Newton's method on the residual ``r = s - c - h K0 f_c(s)``:
-    the step ``d`` solves ``(I - h K0 G) d = -r`` with ``G = diag(df_c/ds) <= 0``. The full step is
-    taken if it halves ``max |r_i|``; otherwise ``d``, which is also Newton's step on ``Phi``
-    (gradient ``K0^-1 r``, Hessian ``K0^-1 (I - h K0 G)``) and so a descent direction of it, is
-    halved until ``Phi`` falls by the Armijo fraction of its slope (the fall computed as a sum of
-    differences, exact to round-off however small): the safeguard that makes the iteration converge
-    from any guess. Stops when every ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is
-    needed: every leading principal minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))``
-    of a block of the symmetric positive definite ``K0``, positive. Scratch: ``work`` holds at least
-    :data:`STEP_SCRATCH` entries (offsets, not views: a view costs reference counting).
+    On entry ``work`` holds ``c`` at :data:`CONTACT_TARGET` and the guess, the forces and the
+    slopes ``df_c/ds`` there at :data:`CONTACT_SLIP`, :data:`CONTACT_FORCE` and
+    :data:`CONTACT_SLOPE` (4 entries each); on return the last three hold the solution's. Newton's
+    method on the residual ``r = s - c - h K0 f_c(s)``: the step ``d`` solves ``(I - h K0 G) d =
+    -r`` with ``G = diag(df_c/ds) <= 0``. The full step is taken if it halves ``max |r_i|``;
+    otherwise ``d``, which is also Newton's step on ``Phi`` (gradient ``K0^-1 r``, Hessian ``K0^-1
+    (I - h K0 G)``) and so a descent direction of it, is halved until ``Phi`` falls by the Armijo
+    fraction of its slope (the fall computed as a sum of differences, exact to round-off however
+    small): the safeguard that makes the iteration converge from any guess. Stops when every
+    ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is needed: every leading principal
+    minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))`` of a block of the symmetric
+    positive definite ``K0``, positive. ``work`` holds at least :data:`STEP_SCRATCH` entries
+    (offsets, not views: a view costs reference counting).
     """
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+    inv_scale = 1.0 / scale
     gain, inverse = P_CONTACT_GAIN, P_CONTACT_GAIN_INV
-    s, f, g, r, d = CONTACT_SLIP, CONTACT_FORCE, _SLOPE, _RESIDUAL, _STEP
+    s, f, g, r, d = CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, _RESIDUAL, _STEP
     trial, f1, g1, r1, lu = _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL, _LU
-    largest = _contact_residual(work, h, plant, s, f, g, r)
+    largest = _contact_residual(work, h, plant, s, f, r)
     for _ in range(CONTACT_ITERATIONS):
         if largest <= CONTACT_TOLERANCE:
             return
         for i in range(4):
             for j in range(4):
                 work[lu + 4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * work[g + j]
+        # LU factors without pivoting; the diagonal keeps the reciprocals of the pivots
         for p in range(4):
+            pivot = 1.0 / work[lu + 5 * p]
+            work[lu + 5 * p] = pivot
             for i in range(p + 1, 4):
-                work[lu + 4 * i + p] /= work[lu + 5 * p]
+                work[lu + 4 * i + p] *= pivot
                 for j in range(p + 1, 4):
                     work[lu + 4 * i + j] -= work[lu + 4 * i + p] * work[lu + 4 * p + j]
         for i in range(4):
@@ -348,11 +358,11 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
         for i in range(3, -1, -1):
             for j in range(i + 1, 4):
                 work[d + i] -= work[lu + 4 * i + j] * work[d + j]
-            work[d + i] /= work[lu + 5 * i]
+            work[d + i] *= work[lu + 5 * i]
         for i in range(4):
             work[trial + i] = work[s + i] + work[d + i]
-        _contact_forces(work, trial, f1, plant)
-        next_largest = _contact_residual(work, h, plant, trial, f1, g1, r1)
+        _contact_forces(work, trial, f1, g1, plant, inv_scale)
+        next_largest = _contact_residual(work, h, plant, trial, f1, r1)
         if next_largest <= 0.5 * largest:
             for i in range(4):
                 work[s + i], work[f + i] = work[trial + i], work[f1 + i]
@@ -374,15 +384,22 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
         for _ in range(LINE_SEARCH_HALVINGS):
             fall = step * (slope + h * along) + 0.5 * step * step * curvature
             for i in range(4):
-                change = _log_cosh_change(work[s + i] / scale, step * work[d + i] / scale)
+                change = _log_cosh_change(work[s + i] * inv_scale, step * work[d + i] * inv_scale)
                 fall += h * mu * plant[P_LOADS + i] * scale * change
             if fall <= ARMIJO * step * slope:
                 break
             step *= 0.5
         for i in range(4):
             work[s + i] += step * work[d + i]
-        _contact_forces(work, s, f, plant)
-        largest = _contact_residual(work, h, plant, s, f, g, r)
+        _contact_forces(work, s, f, g, plant, inv_scale)
+        largest = _contact_residual(work, h, plant, s, f, r)
+
+
+@_inline
+def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
+    """The slips at the state ``x``, their forces and slopes, into ``work`` (:func:`solve_contact`'s guess)."""
+    _slip_at(x, plant, work, CONTACT_SLIP)
+    _contact_forces(work, CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, plant, 1.0 / plant[P_SLIP_SCALE])
 
 
 @_inline
@@ -391,31 +408,25 @@ def traction_euler_step(
 ) -> None:
     """One semi-implicit Euler step of the slip model (module docstring) of ``h`` from ``x``, in place.
 
-    ``rates`` is :func:`traction_derivative`'s ``dx/dt`` at ``x`` (with the actuator's part); its
-    contact forces, those at the start of the step, are replaced by the forces at its end, which
-    ``S_GROUND_IMPULSE`` integrates. Newton's method starts from the slips at the start of the
-    step. ``work`` holds at least :data:`STEP_SCRATCH` entries.
+    ``rates`` is :func:`traction_derivative`'s part of ``dx/dt`` at ``x`` (with the actuator's),
+    taken explicitly; the contact forces are those at the end of the step, which
+    ``S_GROUND_IMPULSE`` integrates. Newton's method starts from the slips, forces and slopes in
+    ``work`` (:func:`contact_at` of ``x``, or the solution of the step before, whose end is ``x``
+    to the solver's tolerance) and leaves those of the end of the step there. ``work`` holds at
+    least :data:`STEP_SCRATCH` entries.
     """
     vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
-    start = _START
-    _slip_at(x, plant, work, CONTACT_SLIP)
-    for i in range(4):
-        work[start + i] = rates[S_GROUND_IMPULSE + i]
-        work[CONTACT_FORCE + i] = work[start + i]
     for i in range(x.shape[0]):
         x[i] += h * rates[i]
     c, sn = math.cos(w * h), math.sin(w * h)  # the velocity products as the exact rotation
     x[_V] += c * vx + sn * vy - vx - h * w * vy
     x[_V + 1] += -sn * vx + c * vy - vy + h * w * vx
-    _slip_at(x, plant, work, CONTACT_TARGET)
-    for i in range(4):  # P y* - h K0 f_start: the slips without the forces of the step
-        for j in range(4):
-            work[CONTACT_TARGET + i] -= h * plant[P_CONTACT_GAIN + 4 * i + j] * work[start + j]
+    _slip_at(x, plant, work, CONTACT_TARGET)  # P y*: the slips without the forces of the step
     solve_contact(h, plant, work)
     for i in range(4):
-        work[start + i] = h * (work[CONTACT_FORCE + i] - work[start + i])
-        x[S_GROUND_IMPULSE + i] += work[start + i]
-    _add_contact_response(work, start, plant, x)
+        work[_START + i] = h * work[CONTACT_FORCE + i]
+        x[S_GROUND_IMPULSE + i] += work[_START + i]
+    _add_contact_response(work, _START, plant, x)
     # the pose and the wheel angles by the trapezoid of the velocities at both ends of the step
     x[S_PHI] += 0.5 * h * (x[_V + 2] - w)
     for i in range(4):

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from mecanum_gym.actuator import coulomb_step
-from mecanum_gym.body_dynamics import STEP_SCRATCH, traction_euler_step
+from mecanum_gym.body_dynamics import STEP_SCRATCH, contact_at, traction_euler_step
 from mecanum_gym.dynamics import derivative, paper_body_velocity
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
@@ -231,6 +231,7 @@ def traction_piece(
         zero[j] = 0.0
     mid = ta + 0.5 * (tb - ta)
     h = (tb - ta) / substeps
+    stops = plant[P_COULOMB] > 0.0
     for k in range(substeps):
         t = ta + (tb - ta) * (k / substeps)
         smooth_disturbance(dist, t, mid, d)
@@ -238,8 +239,10 @@ def traction_piece(
             d[j] += noise[j]
         _set_inputs(u, d, zero, inputs)
         derivative(t, x, inputs, plant, rates)
+        if k == 0 or stops:  # else the scratch holds the contact at x, from the step before
+            contact_at(x, plant, scratch)
         traction_euler_step(x, rates, h, plant, scratch)
-        if plant[P_COULOMB] > 0.0:
+        if stops:
             coulomb_step(x, plant, h)
 
 
