@@ -16,25 +16,28 @@ The wheel speeds are integrated as ``J vdot``, so that they stay ``J v``.
 ``traction``: the body and four free wheels, coupled by the contact forces along the roller axes
 (:mod:`mecanum_gym.traction` has the equations and the friction curve). The contact is stiff
 (``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of 10 ms)
-and switches between sticking and sliding within a period. It is integrated by
-:func:`traction_euler_step`, a semi-implicit (IMEX) Euler step that treats the contact forces
-implicitly and the rest explicitly, the time stepping of rigid-body simulators with friction:
+and switches between sticking and sliding within a period. It is integrated by the implicit-explicit
+midpoint rule (:func:`traction_midpoint_stage`, :func:`traction_midpoint_end`): the contact forces
+implicitly, at the step's midpoint, the rest explicitly, by the explicit midpoint rule:
 
-    y* = y + h f(y),   y+ = y* + h B f_c(P y+),
+    Y = y + (h / 2) f(y) + (h / 2) B f_c(P Y),   y+ = y + h f(Y) + h B f_c(P Y),
 
-``f`` the rates without the contact (:func:`traction_derivative`), ``P`` the slip (``s = P y``),
-``f_c`` the contact law (diagonal, per wheel) and ``B`` how the forces move body and wheels.
-Writing ``s+ = P y+``, that is four equations for the four slips, ``s+ = P y* + h K0 f_c(s+)``
-with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per robot, the stationarity
-condition of the strictly convex function
+``f`` the rates without the contact (:func:`traction_rates`, with the disturbance at the step's
+mid time for ``f(Y)``), ``P`` the slip (``s = P y``), ``f_c`` the contact law (diagonal, per
+wheel) and ``B`` how the forces move body and wheels. The contact part alone is the implicit
+midpoint rule (``Y`` is the mean of ``y`` and ``y+``): second order, A-stable, and its work over a
+step is ``h f_c(s_Y) . s_Y <= 0`` exactly, so it never adds energy. It is not L-stable: where ``h``
+is far beyond the contact's time constant (``mu`` of 10 and more at the default step), a sticking
+wheel's slip rings about its equilibrium, decaying, instead of settling at once. Writing ``s_Y = P
+Y``, the midpoint is four equations for the four slips, ``s_Y = P Y* + (h / 2) K0 f_c(s_Y)``
+(``Y* = y + (h / 2) f(y)``) with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per
+robot, the stationarity condition of the strictly convex function
 
-    Phi(s) = (s - P y*)^T K0^-1 (s - P y*) / 2 + h sum_i mu N_i s_0 log cosh(s_i / s_0),
+    Phi(s) = (s - P Y*)^T K0^-1 (s - P Y*) / 2 + (h / 2) sum_i mu N_i s_0 log cosh(s_i / s_0),
 
 so it has one solution, which :func:`solve_contact` finds by Newton's method with a line search
-on ``Phi``. The step is first order, stable at any ``h`` (backward Euler on the contact) and
-never adds energy through the contact: the kinetic energy changes by ``h f_c(s+) . s+`` minus a
-square from ``y*`` to ``y+``. The velocity-product terms are applied as the exact rotation of
-``(v_x, v_y)`` by ``-w_z h``, which keeps their power zero, as in the equations.
+on ``Phi``. The velocity-product terms are applied as a rotation of ``(v_x, v_y)``, orthogonal
+exactly (:func:`_rotate_velocity`), which keeps their power zero, as in the equations.
 
 The ground's force along each roller axis is integrated in ``S_GROUND_IMPULSE``: by the slip
 model's step under ``traction`` (the force at the end of each step), as the rate that the rigid
@@ -69,7 +72,6 @@ from mecanum_gym.layout import (
     S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
-    S_WHEEL_ANGLE,
     S_WHEEL_SPEED,
     S_X,
     S_Y,
@@ -93,7 +95,9 @@ __all__ = [
     "slip_velocity",
     "solve_contact",
     "traction_derivative",
-    "traction_euler_step",
+    "traction_midpoint_end",
+    "traction_midpoint_stage",
+    "traction_rates",
 ]
 
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
@@ -112,8 +116,8 @@ CONTACT_FORCE = 8
 CONTACT_SLOPE = 12
 _RESIDUAL, _STEP = 16, 20
 _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
-_LU, _START = 40, 56
-#: Scratch entries :func:`traction_euler_step` needs.
+_LU, _IMPULSE = 40, 56
+#: Scratch entries the slip model's step needs (:func:`traction_midpoint_stage`).
 STEP_SCRATCH = 60
 #: Halvings of the Newton step at most in the line search, and the Armijo constant.
 LINE_SEARCH_HALVINGS = 40
@@ -247,15 +251,15 @@ def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np
         out[_W + i] -= arm * force[at + i]
 
 
-@_jit
-def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """The body and four wheels with slip, without the contact forces: the part of ``dx/dt`` that
-    :func:`traction_euler_step` takes explicitly.
+@_inline
+def traction_rates(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+    """The body and four wheels with slip, without the contact forces: the step's explicit part.
 
-    The wheels' torques and viscous friction, the body's velocity-product terms and the pose rates;
-    the contact forces ``-mu N tanh(s / s_0)`` of the slip velocities (:func:`slip_velocity`) and
-    their rate of ``S_GROUND_IMPULSE`` are added by the step, implicitly (``out[S_GROUND_IMPULSE:]``
-    is 0 here).
+    The part of ``dx/dt`` that :func:`traction_midpoint_stage` takes explicitly: the wheels'
+    torques and viscous friction, the body's velocity-product terms and the pose rates. The contact
+    forces ``-mu N tanh(s / s_0)`` of the slip velocities (:func:`slip_velocity`) and their rate of
+    ``S_GROUND_IMPULSE`` are added by the step, implicitly (``out[S_GROUND_IMPULSE:]`` is 0 here).
+    ``t`` is not used.
     """
     out[_V] = x[_V + 2] * x[_V + 1]
     out[_V + 1] = -x[_V + 2] * x[_V]
@@ -267,14 +271,26 @@ def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarra
     _pose_rates(x, out)
 
 
+@_jit
+def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+    """:func:`traction_rates` compiled on its own, for :func:`mecanum_gym.dynamics.derivative`.
+
+    The slip model's integrator calls :func:`traction_rates` inline (a call passes every array as a
+    reference-counted struct, which costs more than the arithmetic).
+    """
+    traction_rates(t, x, u, plant, out)
+
+
 @_inline
 def _log_cosh_change(a: float, delta: float) -> float:
     """``log cosh(a + delta) - log cosh(a)``, without the cancellation of the difference.
 
     ``log(cosh delta + tanh(a) sinh delta)``, written as ``log1p(2 sinh^2(delta / 2) + tanh(a) sinh
-    delta)`` for the small changes of Newton's last steps; directly beyond ``|delta| = 20``.
+    delta)`` for the small changes of Newton's last steps (``|delta| <= 1``, where the argument stays
+    above ``e^-1 - 1``); beyond, directly as ``|b| - |a| + log1p(e^(-2|b|)) - log1p(e^(-2|a|))``, ``b
+    = a + delta`` (the first form would cancel to round-off, or below -1, where ``tanh(a) = -+1``).
     """
-    if abs(delta) > 20.0:
+    if abs(delta) > 1.0:
         b, c = abs(a + delta), abs(a)
         return b - c + math.log1p(math.exp(-2.0 * b)) - math.log1p(math.exp(-2.0 * c))
     half = math.sinh(0.5 * delta)
@@ -300,8 +316,9 @@ def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray,
 
 @_inline
 def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, r: int) -> float:
-    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f`` (offsets in ``work``, ``c`` at
-    :data:`CONTACT_TARGET`); returns ``max |r_i|``.
+    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f``; returns ``max |r_i|``.
+
+    ``s``, ``f`` and ``r`` are offsets of 4-vectors in ``work``, ``c`` is at :data:`CONTACT_TARGET`.
     """
     largest = 0.0
     for i in range(4):
@@ -397,40 +414,69 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
 
 @_inline
 def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
-    """The slips at the state ``x``, their forces and slopes, into ``work`` (:func:`solve_contact`'s guess)."""
+    """The slips at ``x``, their forces and slopes, into ``work``: a guess for :func:`solve_contact`."""
     _slip_at(x, plant, work, CONTACT_SLIP)
     _contact_forces(work, CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, plant, 1.0 / plant[P_SLIP_SCALE])
 
 
 @_inline
-def traction_euler_step(
-    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray
-) -> None:
-    """One semi-implicit Euler step of the slip model (module docstring) of ``h`` from ``x``, in place.
+def _rotate_velocity(x: np.ndarray, w: float, h: float) -> None:
+    """Rotate ``x``'s ``(v_x, v_y)`` by ``-w h``: the velocity-product terms over ``h`` at yaw rate ``w``.
 
-    ``rates`` is :func:`traction_derivative`'s part of ``dx/dt`` at ``x`` (with the actuator's),
-    taken explicitly; the contact forces are those at the end of the step, which
-    ``S_GROUND_IMPULSE`` integrates. Newton's method starts from the slips, forces and slopes in
-    ``work`` (:func:`contact_at` of ``x``, or the solution of the step before, whose end is ``x``
-    to the solver's tolerance) and leaves those of the end of the step there. ``work`` holds at
-    least :data:`STEP_SCRATCH` entries.
+    The rotation is the Cayley transform ``(I - A / 2)^-1 (I + A / 2)`` of ``A = -w h [[0, -1], [1,
+    0]]``: orthogonal exactly, so that the velocity products' power stays zero, as in the equations,
+    and its angle ``2 atan(w h / 2)`` is ``w h`` to third order, within the step's second order.
     """
-    vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
+    a = w * h
+    q = 1.0 / (1.0 + 0.25 * a * a)
+    c, sn = (1.0 - 0.25 * a * a) * q, a * q
+    vx, vy = x[_V], x[_V + 1]
+    x[_V] = c * vx + sn * vy
+    x[_V + 1] = -sn * vx + c * vy
+
+
+@_inline
+def traction_midpoint_stage(
+    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
+) -> None:
+    """The midpoint ``Y`` of a step of ``h`` of the slip model from ``x`` (module docstring), into ``stage``.
+
+    ``Y = x + (h / 2) f(x) + (h / 2) B f_c(P Y)``: ``rates`` is :func:`traction_rates`' part of
+    ``dx/dt`` at ``x`` (with the actuator's), taken explicitly; the contact forces are solved
+    implicitly at ``Y``. Newton's method starts from the slips, forces and slopes in ``work``
+    (:func:`contact_at` of ``x``, or the midpoint of the step before) and leaves ``Y``'s there, for
+    :func:`traction_midpoint_end`. ``work`` holds at least :data:`STEP_SCRATCH` entries.
+    """
+    half = 0.5 * h
+    for i in range(x.shape[0]):
+        stage[i] = x[i] + half * rates[i]
+    stage[_V], stage[_V + 1] = x[_V], x[_V + 1]  # the velocity products as a rotation instead
+    _rotate_velocity(stage, x[_V + 2], half)
+    _slip_at(stage, plant, work, CONTACT_TARGET)  # P Y*: the slips without the forces of the step
+    solve_contact(half, plant, work)
+    for i in range(4):
+        work[_IMPULSE + i] = half * work[CONTACT_FORCE + i]
+    _add_contact_response(work, _IMPULSE, plant, stage)
+
+
+@_inline
+def traction_midpoint_end(
+    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
+) -> None:
+    """The end ``x + h f(Y) + h B f_c(P Y)`` of the step whose midpoint ``Y`` is in ``stage``, in place.
+
+    ``rates`` is :func:`traction_rates`' part of ``dx/dt`` at ``Y`` (at the step's mid time)
+    and ``work`` as :func:`traction_midpoint_stage` left it, with ``Y``'s contact forces, which
+    ``S_GROUND_IMPULSE`` integrates.
+    """
+    vx, vy = x[_V], x[_V + 1]
     for i in range(x.shape[0]):
         x[i] += h * rates[i]
-    c, sn = math.cos(w * h), math.sin(w * h)  # the velocity products as the exact rotation
-    x[_V] += c * vx + sn * vy - vx - h * w * vy
-    x[_V + 1] += -sn * vx + c * vy - vy + h * w * vx
-    _slip_at(x, plant, work, CONTACT_TARGET)  # P y*: the slips without the forces of the step
-    solve_contact(h, plant, work)
+    # the velocity products as the rotation by Y's yaw rate, in two halves about the contact's impulse
+    x[_V], x[_V + 1] = vx, vy
+    _rotate_velocity(x, stage[_V + 2], 0.5 * h)
     for i in range(4):
-        work[_START + i] = h * work[CONTACT_FORCE + i]
-        x[S_GROUND_IMPULSE + i] += work[_START + i]
-    _add_contact_response(work, _START, plant, x)
-    # the pose and the wheel angles by the trapezoid of the velocities at both ends of the step
-    x[S_PHI] += 0.5 * h * (x[_V + 2] - w)
-    for i in range(4):
-        x[S_WHEEL_ANGLE + i] += 0.5 * h * (x[_W + i] - rates[S_WHEEL_ANGLE + i])
-    c, sn = math.cos(x[S_PHI]), math.sin(x[S_PHI])
-    x[S_X] += 0.5 * h * (c * x[_V] - sn * x[_V + 1] - rates[S_X])
-    x[S_Y] += 0.5 * h * (sn * x[_V] + c * x[_V + 1] - rates[S_Y])
+        work[_IMPULSE + i] = h * work[CONTACT_FORCE + i]
+        x[S_GROUND_IMPULSE + i] += work[_IMPULSE + i]
+    _add_contact_response(work, _IMPULSE, plant, x)
+    _rotate_velocity(x, stage[_V + 2], 0.5 * h)

@@ -1,4 +1,4 @@
-"""The compiled integrators: classical fourth-order Runge-Kutta, and semi-implicit Euler for the slip model.
+"""The compiled integrators: classical fourth-order Runge-Kutta, and implicit-explicit midpoint for slip.
 
 The torque command is held over the period (zero-order hold). The time-varying disturbance is
 evaluated at the stage times, so a smooth disturbance keeps the fourth order; white noise is
@@ -13,8 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from mecanum_gym.actuator import coulomb_step
-from mecanum_gym.body_dynamics import STEP_SCRATCH, contact_at, traction_euler_step
+from mecanum_gym.actuator import actuator_derivative, coulomb_step
+from mecanum_gym.body_dynamics import (
+    STEP_SCRATCH,
+    contact_at,
+    traction_midpoint_end,
+    traction_midpoint_stage,
+    traction_rates,
+)
 from mecanum_gym.dynamics import derivative, paper_body_velocity
 from mecanum_gym.jit import njit
 from mecanum_gym.layout import (
@@ -220,28 +226,37 @@ def traction_piece(
 ) -> None:
     """The slip model from ``ta`` to ``tb`` (a piece free of disturbance jumps) in ``substeps`` steps.
 
-    Each is :func:`~mecanum_gym.body_dynamics.traction_euler_step` (the contact forces implicit,
-    the rest explicit, with the disturbance at the step's start), followed by the dry friction's
-    implicit stop step :func:`~mecanum_gym.actuator.coulomb_step` on each wheel alone (the wheels
-    are their own degrees of freedom; Lie splitting, first order like the step).
+    Each is the implicit-explicit midpoint rule of :mod:`~mecanum_gym.body_dynamics` (the contact
+    forces implicit at the midpoint, the rest by the explicit midpoint rule, with the disturbance at
+    the step's start and mid time): :func:`~mecanum_gym.body_dynamics.traction_midpoint_stage`,
+    then :func:`~mecanum_gym.body_dynamics.traction_midpoint_end`. The dry friction's implicit stop
+    step :func:`~mecanum_gym.actuator.coulomb_step` follows each step, on each wheel alone (the
+    wheels are their own degrees of freedom; Lie splitting, first order at the stops only).
     """
     rates, inputs, d, zero = work[0], work[1, :INPUT_SIZE], work[2, :4], work[2, 4:8]
-    scratch = work[3]
+    scratch, stage = work[3], work[4]
     for j in range(4):
         zero[j] = 0.0
     mid = ta + 0.5 * (tb - ta)
     h = (tb - ta) / substeps
     stops = plant[P_COULOMB] > 0.0
     for k in range(substeps):
-        t = ta + (tb - ta) * (k / substeps)
-        smooth_disturbance(dist, t, mid, d)
-        for j in range(4):
-            d[j] += noise[j]
-        _set_inputs(u, d, zero, inputs)
-        derivative(t, x, inputs, plant, rates)
-        if k == 0 or stops:  # else the scratch holds the contact at x, from the step before
-            contact_at(x, plant, scratch)
-        traction_euler_step(x, rates, h, plant, scratch)
+        for half in range(2):  # the rates at the step's start, then at its midpoint
+            t = ta + (tb - ta) * ((k + 0.5 * half) / substeps)
+            smooth_disturbance(dist, t, mid, d)
+            for j in range(4):
+                d[j] += noise[j]
+            _set_inputs(u, d, zero, inputs)
+            if half == 0:
+                actuator_derivative(x, inputs, plant, rates)
+                traction_rates(t, x, inputs, plant, rates)
+                if k == 0 or stops:  # else the scratch holds the contact of the midpoint before
+                    contact_at(x, plant, scratch)
+                traction_midpoint_stage(x, rates, h, plant, scratch, stage)
+            else:
+                actuator_derivative(stage, inputs, plant, rates)
+                traction_rates(t, stage, inputs, plant, rates)
+                traction_midpoint_end(x, rates, h, plant, scratch, stage)
         if stops:
             coulomb_step(x, plant, h)
 

@@ -39,7 +39,8 @@ __all__ = [
 #: Where the real negative axis leaves the stability region of classical RK4: ``|h lambda| < 2.785``.
 RK4_STABILITY_LIMIT = 2.785
 
-#: Where the real negative axis leaves the stability region of explicit Euler: ``|h lambda| < 2``.
+#: Where the real negative axis leaves the stability region of explicit Euler and of the explicit
+#: midpoint rule (the slip model's explicit part): ``|h lambda| < 2``.
 EULER_STABILITY_LIMIT = 2.0
 
 #: The shortest control period, s: 100 kHz, beyond any drive's torque loop, and the finest step at
@@ -85,11 +86,12 @@ class SimulationConfig:
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
-    :param slip_substeps: semi-implicit Euler steps of the slip model per physics step
-        (:mod:`mecanum_gym.body_dynamics`); unused by the rigid models. The default, 16 (0.625 ms
-        steps at the default period), is the fewest with which SMC and NNASMC on ``slippery`` end
-        as with 64 (with 4 the first-order error lets SMC leave its slip limit cycle on half the
-        seeds); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
+    :param slip_substeps: steps of the slip model per physics step, each the implicit-explicit
+        midpoint rule (second order, :mod:`mecanum_gym.body_dynamics`); unused by the rigid models.
+        The default, 4 (2.5 ms steps at the default period), keeps SMC and NNASMC on ``slippery``
+        in the slip limit cycle they settle in with 64 (within 10 mm of its settled error) at a
+        quarter of the cost of 16; ``python -m benchmarks.traction`` measures the accuracy and cost
+        of each count.
     """
 
     control_period: float = 0.01
@@ -99,7 +101,7 @@ class SimulationConfig:
     reward_heading_scale: float = 0.1
     reward_effort_weight: float = 0.05
     reward_rate_weight: float = 0.0
-    slip_substeps: int = 16
+    slip_substeps: int = 4
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -261,7 +263,7 @@ class BatchSimulator:
     def _check_stable(self, robot: RobotParams, actuator: Actuator) -> None:
         """Refuse a step outside the stability region of its method for the fastest decay of the plant.
 
-        RK4 for the rigid models; for the slip model the explicit part of its Euler step, where
+        RK4 for the rigid models; for the slip model the explicit part of its midpoint step, where
         each wheel is free (inertia ``I_w``; the stiff contact is implicit, stable at any step).
         """
         h = self.config.physics_step
@@ -269,7 +271,7 @@ class BatchSimulator:
         free = self.scenario.body_model == "traction"
         if free:
             h /= self.config.slip_substeps
-            limit, method = EULER_STABILITY_LIMIT, "the slip model's Euler step"
+            limit, method = EULER_STABILITY_LIMIT, "the slip model's explicit midpoint step"
         rates = {
             "the fastest wheel mode decays": friction_rate(robot, free),
             "the torque-speed line damps the wheels": line_rate(

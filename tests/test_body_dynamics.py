@@ -121,7 +121,7 @@ def test_the_free_wheel_mode_spins_the_paper_wheels_and_nothing_on_rollers() -> 
     assert np.abs(rigid[-1, V : V + 3]).max() < 1e-12
 
 
-def test_slip_model_converges_at_first_order_to_the_reference_body_and_wheels() -> None:
+def test_slip_model_converges_at_second_order_to_the_reference_body_and_wheels() -> None:
     robot = RobotParams()
     torques = random_torques(50, 12.0, seed=3)  # above the traction limit at times: slips and sticks
     traction = {"friction_coefficient": 0.6, "slip_velocity_scale": 0.02}
@@ -139,11 +139,11 @@ def test_slip_model_converges_at_first_order_to_the_reference_body_and_wheels() 
         states, _ = run_open_loop(torques, (0.0, 0.0, 0.2), slip_substeps=substeps, traction=traction)
         position.append(np.abs(states[:, POSE : POSE + 3] - ref[:, :3]).max())
         speed.append(np.abs(states[:, W : W + 4] - ref[:, 6:]).max())
-    # first order: each fourfold of the steps divides the errors by about 4 (at least 3 here)
-    assert position[0] > 3.0 * position[1] > 9.0 * position[2]
-    assert speed[0] > 3.0 * speed[1] > 9.0 * speed[2]
-    # at 4 steps a period, on this half second: below 0.5 mm and 0.2 rad/s
-    assert position[0] < 5e-4 and speed[0] < 0.2
+    # second order: each fourfold of the steps divides the errors by about 16 (at least 12 here)
+    assert position[0] > 12.0 * position[1] > 144.0 * position[2]
+    assert speed[0] > 12.0 * speed[1] > 144.0 * speed[2]
+    # at 4 steps a period, on this half second: below 0.05 mm and 0.1 rad/s
+    assert position[0] < 5e-5 and speed[0] < 0.1
 
 
 def test_slip_model_converges_to_newton_euler_as_the_grip_grows() -> None:
@@ -155,7 +155,7 @@ def test_slip_model_converges_to_newton_euler_as_the_grip_grows() -> None:
         return float(np.hypot(*(slip[:, POSE : POSE + 2] - rigid[:, POSE : POSE + 2]).T).max())
 
     # with fine steps the gap is the model's, and shrinks as the grip grows; at the default steps
-    # the first-order integrator's own error adds to it
+    # the integrator's own error adds to it
     gaps = [gap(mu, 256) for mu in (1.0, 10.0, 100.0)]
     assert gaps[0] > gaps[1] > gaps[2]
     assert gaps[1] < 1e-3 and gap(10.0, SimulationConfig.slip_substeps) < 1e-3
@@ -247,9 +247,10 @@ def test_no_friction_the_wheels_spin_and_the_body_stays() -> None:
             speed = u / robot.friction + (speed - u / robot.friction) * decay
             error = max(error, np.abs(states[k + 1, W : W + 4] - speed).max())
         errors.append(error)
-    # explicit Euler on the lone wheel, first order: at 4 steps a period (h D / I_w = 0.034) its
-    # error stays below 1 % of the 12.5 rad/s the torques drive, and 16 times the steps cut it tenfold
-    assert errors[0] < 0.125 and errors[1] < errors[0] / 10.0
+    # the explicit midpoint rule on the lone wheel, second order: at 4 steps a period (h D / I_w =
+    # 0.034) its error stays below 0.01 % of the 12.5 rad/s the torques drive, and 16 times the
+    # steps cut it a hundredfold
+    assert errors[0] < 1.25e-3 and errors[1] < errors[0] / 100.0
 
 
 def coasting(substeps: int, coulomb: float, steps: int, v: tuple[float, float, float]) -> NDArray[np.float64]:
@@ -450,7 +451,8 @@ def test_the_contact_solve_finds_the_one_solution_from_any_first_guess() -> None
 
 
 def test_a_step_beyond_the_free_wheels_stability_is_refused() -> None:
-    # a 1 ms lag decays at 1000 1/s: explicit Euler needs steps below 2 ms
+    # a 1 ms lag decays at 1000 1/s: the explicit midpoint rule, like explicit Euler, needs steps
+    # below 2 ms
     sc = make_scenario("slippery", actuator={"time_constant": 0.001})
     with pytest.raises(ValueError, match="slip_substeps"):
         BatchSimulator(sc, SimulationConfig(slip_substeps=4), 1)  # 2.5 ms
