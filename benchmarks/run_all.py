@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
         "single": "Single env (gym.make), fixed action, reset on done",
         "vector": "Vector envs, pre-drawn random actions",
         "effects": "Real-robot effects (randomized_s2r) against the rigid plant (randomized)",
-        "traction": "Slip model: semi-implicit Euler against its step count, slippery against paper",
+        "traction": "Slip model: its midpoint steps against their count, slippery against paper",
         "numba": "Numba's part: the same loops without the JIT",
         "startup": "Start-up",
         "memory": "Memory (peak RSS, one process per N)",

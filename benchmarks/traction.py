@@ -4,7 +4,7 @@
 traction`` runs the same as a section.
 
 Accuracy, against the same equations with :data:`REFERENCE_SUBSTEPS` steps per control period
-(0.0098 ms, a fine-step solution of the first-order method):
+(0.0098 ms, a fine-step solution of the second-order method):
 
 - open loop, the hardest case: one robot on the ``slippery`` floor (friction coefficient 0.4)
   driven for 2 s by held random torques of up to the torque limit (30 N m, three times what the
@@ -14,8 +14,8 @@ Accuracy, against the same equations with :data:`REFERENCE_SUBSTEPS` steps per c
   cycle whose phase any change of the integration moves.
 
 Cost is the wall time per control step of the open loop, beside the rigid ``newton_euler``
-robot's (RK4, one step per period). The vector env's section compares ``slippery`` with
-``paper`` at the same N, interleaved.
+robot's (RK4, one step per period); the default count is marked. The vector env's section
+compares ``slippery`` with ``paper`` at the same N, interleaved.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import make_scenario
 from mecanum_gym.simulator import BatchSimulator, SimulationConfig
 
-SUBSTEPS = (1, 2, 4, 8, 16)
+SUBSTEPS = (1, 2, 3, 4, 8, 16)
 REFERENCE_SUBSTEPS = 1024
 POSE = slice(layout.S_POSE, layout.S_POSE + 2)
 WHEELS = slice(layout.S_WHEEL_SPEED, layout.S_WHEEL_SPEED + 4)
@@ -62,7 +62,7 @@ def pid_episode(substeps: int) -> np.ndarray:
 
 
 def integrator_accuracy(report: Report, steps: int = 200) -> None:
-    """Position and wheel-speed errors and cost of the semi-implicit Euler steps at each count."""
+    """Position and wheel-speed errors and cost of the slip model's midpoint steps at each count."""
     actions = np.random.default_rng(1).uniform(-1.0, 1.0, (steps, 4))
     floor = {"traction": {"friction_coefficient": 0.4}}
     reference, _ = open_loop(REFERENCE_SUBSTEPS, actions, **floor)
@@ -75,8 +75,9 @@ def integrator_accuracy(report: Report, steps: int = 200) -> None:
         speed = np.abs(states[:, WHEELS] - reference[:, WHEELS]).max()
         closed = pid_episode(substeps)
         closed_gap = np.hypot(*(closed[:, :2] - closed_reference[:, :2]).T).max()
+        default = " (default)" if substeps == SimulationConfig.slip_substeps else ""
         report.line(
-            f"slip_substeps {substeps}",
+            f"slip_substeps {substeps}{default}",
             f"open loop: max position error {position * 1e3:.3f} mm, max wheel-speed error "
             f"{speed:.2e} rad/s, {cost * 1e6:.1f} us/step ({cost / rigid_cost:.1f}x rigid); "
             f"PID episode: max position error {closed_gap * 1e3:.3f} mm",
@@ -104,7 +105,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="N = 1024 and fewer repetitions")
     args = parser.parse_args(argv)
     report = Report()
-    with report.section("Slip model: semi-implicit Euler and the vector env"):
+    with report.section("Slip model: its midpoint steps and the vector env"):
         if args.quick:
             traction(report, 1024, 3, 0.1)
         else:

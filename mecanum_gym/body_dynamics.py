@@ -111,9 +111,9 @@ CONTACT_TOLERANCE = 1e-10
 CONTACT_TARGET = 0
 CONTACT_SLIP = 4
 CONTACT_FORCE = 8
+CONTACT_SLOPE = 12
 # the rest of the scratch: the residual and Newton step at the iterate, the forces, slopes and
 # residual at the trial point, the LU factors of the Newton matrix, the impulses of the step
-CONTACT_SLOPE = 12
 _RESIDUAL, _STEP = 16, 20
 _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
 _LU, _IMPULSE = 40, 56
