@@ -16,28 +16,32 @@ The wheel speeds are integrated as ``J vdot``, so that they stay ``J v``.
 ``traction``: the body and four free wheels, coupled by the contact forces along the roller axes
 (:mod:`mecanum_gym.traction` has the equations and the friction curve). The contact is stiff
 (``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of 10 ms)
-and switches between sticking and sliding within a period. It is integrated by
-:func:`traction_euler_step`, a semi-implicit (IMEX) Euler step that treats the contact forces
-implicitly and the rest explicitly, the time stepping of rigid-body simulators with friction:
+and switches between sticking and sliding within a period. It is integrated by the implicit-explicit
+midpoint rule (:func:`traction_midpoint_stage`, :func:`traction_midpoint_end`): the contact forces
+implicitly, at the step's midpoint, the rest explicitly, by the explicit midpoint rule:
 
-    y* = y + h (f(y) - B f_c(P y)),   y+ = y* + h B f_c(P y+),
+    Y = y + (h / 2) f(y) + (h / 2) B f_c(P Y),   y+ = y + h f(Y) + h B f_c(P Y),
 
-``P`` the slip (``s = P y``), ``f_c`` the contact law (diagonal, per wheel) and ``B`` how the
-forces move body and wheels. Writing ``s+ = P y+``, that is four equations for the four slips,
-``s+ = P y* + h K0 f_c(s+)`` with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per
+``f`` the rates without the contact (:func:`traction_rates`, with the disturbance at the step's
+mid time for ``f(Y)``), ``P`` the slip (``s = P y``), ``f_c`` the contact law (diagonal, per
+wheel) and ``B`` how the forces move body and wheels. The contact part alone is the implicit
+midpoint rule (``Y`` is the mean of ``y`` and ``y+``): second order, A-stable, and its work over a
+step is ``h f_c(s_Y) . s_Y <= 0`` exactly, so it never adds energy. It is not L-stable: where ``h``
+is far beyond the contact's time constant (``mu`` of 10 and more at the default step), a sticking
+wheel's slip rings about its equilibrium, decaying, instead of settling at once. Writing ``s_Y = P
+Y``, the midpoint is four equations for the four slips, ``s_Y = P Y* + (h / 2) K0 f_c(s_Y)``
+(``Y* = y + (h / 2) f(y)``) with ``K0 = P B = (R^2 / 2) (J M_b^-1 J^T + I / I_w)`` fixed per
 robot, the stationarity condition of the strictly convex function
 
-    Phi(s) = (s - P y*)^T K0^-1 (s - P y*) / 2 + h sum_i mu N_i s_0 log cosh(s_i / s_0),
+    Phi(s) = (s - P Y*)^T K0^-1 (s - P Y*) / 2 + (h / 2) sum_i mu N_i s_0 log cosh(s_i / s_0),
 
 so it has one solution, which :func:`solve_contact` finds by Newton's method with a line search
-on ``Phi``. The step is first order, stable at any ``h`` (backward Euler on the contact) and
-never adds energy through the contact: the kinetic energy changes by ``h f_c(s+) . s+`` minus a
-square from ``y*`` to ``y+``. The velocity-product terms are applied as the exact rotation of
-``(v_x, v_y)`` by ``-w_z h``, which keeps their power zero, as in the equations.
+on ``Phi``. The velocity-product terms are applied as a rotation of ``(v_x, v_y)``, orthogonal
+exactly (:func:`_rotate_velocity`), which keeps their power zero, as in the equations.
 
-Every model writes the rate of ``S_GROUND_IMPULSE``, the ground's force along each roller axis:
-the contact law under ``traction``, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R /
-sqrt2) f`` under the rigid models.
+The ground's force along each roller axis is integrated in ``S_GROUND_IMPULSE``: by the slip
+model's step under ``traction`` (the force at the end of each step), as the rate that the rigid
+models write, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R / sqrt2) f``, under them.
 """
 
 from __future__ import annotations
@@ -68,7 +72,6 @@ from mecanum_gym.layout import (
     S_GROUND_IMPULSE,
     S_IMPULSE,
     S_PHI,
-    S_WHEEL_ANGLE,
     S_WHEEL_SPEED,
     S_X,
     S_Y,
@@ -78,16 +81,23 @@ from mecanum_gym.layout import (
 from mecanum_gym.robot import RobotParams, inverse_kinematics_matrix
 
 __all__ = [
+    "CONTACT_FORCE",
     "CONTACT_ITERATIONS",
+    "CONTACT_SLIP",
+    "CONTACT_SLOPE",
+    "CONTACT_TARGET",
     "CONTACT_TOLERANCE",
     "STEP_SCRATCH",
+    "contact_at",
     "encode_body",
     "ground_force_of_wheels",
     "newton_euler_derivative",
     "slip_velocity",
     "solve_contact",
     "traction_derivative",
-    "traction_euler_step",
+    "traction_midpoint_end",
+    "traction_midpoint_stage",
+    "traction_rates",
 ]
 
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
@@ -95,7 +105,19 @@ _SQRT1_2 = 1.0 / math.sqrt(2.0)
 #: (m/s) below which it stops.
 CONTACT_ITERATIONS = 40
 CONTACT_TOLERANCE = 1e-10
-#: Scratch entries :func:`traction_euler_step` needs.
+#: Where :func:`solve_contact` reads the slips without the forces of the step (``c``), its first
+#: guess and the forces and their slopes there, in its scratch array (4 entries each); it leaves
+#: the solution's in the last three.
+CONTACT_TARGET = 0
+CONTACT_SLIP = 4
+CONTACT_FORCE = 8
+CONTACT_SLOPE = 12
+# the rest of the scratch: the residual and Newton step at the iterate, the forces, slopes and
+# residual at the trial point, the LU factors of the Newton matrix, the impulses of the step
+_RESIDUAL, _STEP = 16, 20
+_TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
+_LU, _IMPULSE = 40, 56
+#: Scratch entries the slip model's step needs (:func:`traction_midpoint_stage`).
 STEP_SCRATCH = 60
 #: Halvings of the Newton step at most in the line search, and the Armijo constant.
 LINE_SEARCH_HALVINGS = 40
@@ -153,13 +175,19 @@ def _net_torque(j: int, u: np.ndarray, out: np.ndarray) -> float:
 
 
 @_inline
+def _slip_at(x: np.ndarray, plant: np.ndarray, out: np.ndarray, at: int) -> None:
+    """``out[at:at+4] = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis."""
+    vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
+    out[at] = _SQRT1_2 * (-vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W]
+    out[at + 1] = _SQRT1_2 * (vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 1]
+    out[at + 2] = _SQRT1_2 * (-vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 2]
+    out[at + 3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
+
+
+@_inline
 def slip_velocity(x: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis, m/s."""
-    vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
-    out[0] = _SQRT1_2 * (-vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W]
-    out[1] = _SQRT1_2 * (vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 1]
-    out[2] = _SQRT1_2 * (-vx + vy - kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 2]
-    out[3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
+    _slip_at(x, plant, out, 0)
 
 
 @_inline
@@ -212,36 +240,45 @@ def newton_euler_derivative(
 
 
 @_inline
-def _add_contact_response(force: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """``out += B force``: the accelerations that roller-axis forces ``force`` give body and wheels."""
-    f1, f2, f3, f4 = force[0], force[1], force[2], force[3]
+def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np.ndarray) -> None:
+    """``out += B f``: the accelerations that the roller-axis forces ``f = force[at:at+4]`` give."""
+    f1, f2, f3, f4 = force[at], force[at + 1], force[at + 2], force[at + 3]
     out[_V] += _SQRT1_2 * (-f1 + f2 - f3 + f4) / plant[P_MASS]
     out[_V + 1] += _SQRT1_2 * (f1 + f2 + f3 + f4) / plant[P_MASS]
     out[_V + 2] += _SQRT1_2 * plant[P_LEVER] * (f1 - f2 - f3 + f4) / plant[P_YAW_INERTIA]
     arm = plant[P_RADIUS] * _SQRT1_2 / plant[P_WHEEL_INERTIA]
     for i in range(4):
-        out[_W + i] -= arm * force[i]
+        out[_W + i] -= arm * force[at + i]
 
 
-@_jit
-def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """The body and four wheels with slip; ``out[S_GROUND_IMPULSE:]`` gets the contact forces.
+@_inline
+def traction_rates(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+    """The body and four wheels with slip, without the contact forces: the step's explicit part.
 
-    The forces are ``-mu N tanh(s / s_0)`` of the slip velocities ``s`` (:func:`slip_velocity`).
+    The part of ``dx/dt`` that :func:`traction_midpoint_stage` takes explicitly: the wheels'
+    torques and viscous friction, the body's velocity-product terms and the pose rates. The contact
+    forces ``-mu N tanh(s / s_0)`` of the slip velocities (:func:`slip_velocity`) and their rate of
+    ``S_GROUND_IMPULSE`` are added by the step, implicitly (``out[S_GROUND_IMPULSE:]`` is 0 here).
+    ``t`` is not used.
     """
-    force = out[S_GROUND_IMPULSE : S_GROUND_IMPULSE + 4]
-    slip_velocity(x, plant, force)
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    for i in range(4):
-        force[i] = -mu * plant[P_LOADS + i] * math.tanh(force[i] / scale)
     out[_V] = x[_V + 2] * x[_V + 1]
     out[_V + 1] = -x[_V + 2] * x[_V]
     out[_V + 2] = 0.0
     iw, d = plant[P_WHEEL_INERTIA], plant[P_FRICTION]
     for i in range(4):
         out[_W + i] = (_net_torque(i, u, out) - d * x[_W + i]) / iw
-    _add_contact_response(force, plant, out)
+        out[S_GROUND_IMPULSE + i] = 0.0
     _pose_rates(x, out)
+
+
+@_jit
+def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
+    """:func:`traction_rates` compiled on its own, for :func:`mecanum_gym.dynamics.derivative`.
+
+    The slip model's integrator calls :func:`traction_rates` inline (a call passes every array as a
+    reference-counted struct, which costs more than the arithmetic).
+    """
+    traction_rates(t, x, u, plant, out)
 
 
 @_inline
@@ -249,9 +286,11 @@ def _log_cosh_change(a: float, delta: float) -> float:
     """``log cosh(a + delta) - log cosh(a)``, without the cancellation of the difference.
 
     ``log(cosh delta + tanh(a) sinh delta)``, written as ``log1p(2 sinh^2(delta / 2) + tanh(a) sinh
-    delta)`` for the small changes of Newton's last steps; directly beyond ``|delta| = 20``.
+    delta)`` for the small changes of Newton's last steps (``|delta| <= 1``, where the argument stays
+    above ``e^-1 - 1``); beyond, directly as ``|b| - |a| + log1p(e^(-2|b|)) - log1p(e^(-2|a|))``, ``b
+    = a + delta`` (the first form would cancel to round-off, or below -1, where ``tanh(a) = -+1``).
     """
-    if abs(delta) > 20.0:
+    if abs(delta) > 1.0:
         b, c = abs(a + delta), abs(a)
         return b - c + math.log1p(math.exp(-2.0 * b)) - math.log1p(math.exp(-2.0 * c))
     half = math.sinh(0.5 * delta)
@@ -259,83 +298,92 @@ def _log_cosh_change(a: float, delta: float) -> float:
 
 
 @_inline
-def _contact_forces(s: np.ndarray, plant: np.ndarray, f: np.ndarray) -> None:
-    """``f = -mu N tanh(s / s_0)``: the contact forces at the slips ``s``."""
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray, inv_scale: float) -> None:
+    """The contact forces ``-mu N tanh(s / s_0)`` at the slips ``s`` and their slopes ``g``.
+
+    ``s``, ``f`` and ``g`` are offsets of 4-vectors in ``work``; ``g_i = -(mu N_i / s_0) (1 -
+    tanh^2)``; ``inv_scale`` is ``1 / s_0``.
+    """
+    mu = plant[P_MU]
     for i in range(4):
-        f[i] = -mu * plant[P_LOADS + i] * math.tanh(s[i] / scale)
+        bound = mu * plant[P_LOADS + i]
+        z = work[s + i] * inv_scale
+        e = math.expm1(-2.0 * abs(z))
+        slope = math.copysign(-e / (2.0 + e), z)
+        work[f + i] = -bound * slope
+        work[g + i] = -bound * inv_scale * (1.0 - slope * slope)
 
 
 @_inline
-def _contact_residual(
-    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, g: np.ndarray, r: np.ndarray
-) -> float:
-    """From the forces ``f`` at the slips ``s``: their slopes ``g`` and ``r = s - c - h K0 f``; max ``|r_i|``.
+def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, r: int) -> float:
+    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f``; returns ``max |r_i|``.
 
-    ``g_i = -(mu N_i / s_0) (1 - tanh^2)``, with ``tanh = -f_i / (mu N_i)`` (0 where ``mu N_i = 0``).
+    ``s``, ``f`` and ``r`` are offsets of 4-vectors in ``work``, ``c`` is at :data:`CONTACT_TARGET`.
     """
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    for i in range(4):
-        bound = mu * plant[P_LOADS + i]
-        g[i] = (f[i] * f[i] / bound - bound) / scale if bound > 0.0 else 0.0
     largest = 0.0
     for i in range(4):
         acc = 0.0
         for j in range(4):
-            acc += plant[P_CONTACT_GAIN + 4 * i + j] * f[j]
-        r[i] = s[i] - c[i] - h * acc
-        largest = max(largest, abs(r[i]))
+            acc += plant[P_CONTACT_GAIN + 4 * i + j] * work[f + j]
+        work[r + i] = work[s + i] - work[CONTACT_TARGET + i] - h * acc
+        largest = max(largest, abs(work[r + i]))
     return largest
 
 
 @_inline
-def solve_contact(
-    c: np.ndarray, h: float, plant: np.ndarray, s: np.ndarray, f: np.ndarray, work: np.ndarray
-) -> None:
-    """``s`` <- the slips that solve ``s = c + h K0 f_c(s)``, ``f`` <- their forces, from the guess in ``s``.
+def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
+    """The slips that solve ``s = c + h K0 f_c(s)``, their forces and slopes, in ``work``, from a guess.
 
-    ``f`` holds the forces at the guess on entry.
-    Newton's method on the residual ``r = s - c - h K0 f_c(s)``: the step ``d`` solves ``(I - h K0
-    G) d = -r`` with ``G = diag(df_c/ds) <= 0``. The full step is taken if it halves ``max |r_i|``;
+    On entry ``work`` holds ``c`` at :data:`CONTACT_TARGET` and the guess, the forces and the
+    slopes ``df_c/ds`` there at :data:`CONTACT_SLIP`, :data:`CONTACT_FORCE` and
+    :data:`CONTACT_SLOPE` (4 entries each); on return the last three hold the solution's. Newton's
+    method on the residual ``r = s - c - h K0 f_c(s)``: the step ``d`` solves ``(I - h K0 G) d =
+    -r`` with ``G = diag(df_c/ds) <= 0``. The full step is taken if it halves ``max |r_i|``;
     otherwise ``d``, which is also Newton's step on ``Phi`` (gradient ``K0^-1 r``, Hessian ``K0^-1
     (I - h K0 G)``) and so a descent direction of it, is halved until ``Phi`` falls by the Armijo
     fraction of its slope (the fall computed as a sum of differences, exact to round-off however
     small): the safeguard that makes the iteration converge from any guess. Stops when every
     ``|r_i|`` is at most :data:`CONTACT_TOLERANCE`. No pivoting is needed: every leading principal
     minor of ``I - h K0 G`` is ``det(I + h |G|^(1/2) K0 |G|^(1/2))`` of a block of the symmetric
-    positive definite ``K0``, positive. ``work`` holds at least 44 entries of scratch.
+    positive definite ``K0``, positive. ``work`` holds at least :data:`STEP_SCRATCH` entries
+    (offsets, not views: a view costs reference counting).
     """
     mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+    inv_scale = 1.0 / scale
     gain, inverse = P_CONTACT_GAIN, P_CONTACT_GAIN_INV
-    lu, d, r, g = work[0:16], work[16:20], work[20:24], work[24:28]
-    trial, r1, f1, g1 = work[28:32], work[32:36], work[36:40], work[40:44]
-    largest = _contact_residual(c, h, plant, s, f, g, r)
+    s, f, g, r, d = CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, _RESIDUAL, _STEP
+    trial, f1, g1, r1, lu = _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL, _LU
+    largest = _contact_residual(work, h, plant, s, f, r)
     for _ in range(CONTACT_ITERATIONS):
         if largest <= CONTACT_TOLERANCE:
             return
         for i in range(4):
             for j in range(4):
-                lu[4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * g[j]
+                work[lu + 4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * work[g + j]
+        # LU factors without pivoting; the diagonal keeps the reciprocals of the pivots
         for p in range(4):
+            pivot = 1.0 / work[lu + 5 * p]
+            work[lu + 5 * p] = pivot
             for i in range(p + 1, 4):
-                lu[4 * i + p] /= lu[5 * p]
+                work[lu + 4 * i + p] *= pivot
                 for j in range(p + 1, 4):
-                    lu[4 * i + j] -= lu[4 * i + p] * lu[4 * p + j]
+                    work[lu + 4 * i + j] -= work[lu + 4 * i + p] * work[lu + 4 * p + j]
         for i in range(4):
-            d[i] = -r[i]
+            work[d + i] = -work[r + i]
             for j in range(i):
-                d[i] -= lu[4 * i + j] * d[j]
+                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
         for i in range(3, -1, -1):
             for j in range(i + 1, 4):
-                d[i] -= lu[4 * i + j] * d[j]
-            d[i] /= lu[5 * i]
+                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
+            work[d + i] *= work[lu + 5 * i]
         for i in range(4):
-            trial[i] = s[i] + d[i]
-        _contact_forces(trial, plant, f1)
-        next_largest = _contact_residual(c, h, plant, trial, f1, g1, r1)
+            work[trial + i] = work[s + i] + work[d + i]
+        _contact_forces(work, trial, f1, g1, plant, inv_scale)
+        next_largest = _contact_residual(work, h, plant, trial, f1, r1)
         if next_largest <= 0.5 * largest:
             for i in range(4):
-                s[i], f[i], g[i], r[i] = trial[i], f1[i], g1[i], r1[i]
+                work[s + i], work[f + i] = work[trial + i], work[f1 + i]
+                work[g + i], work[r + i] = work[g1 + i], work[r1 + i]
             largest = next_largest
             continue
         # Phi(s + a d) - Phi(s) = a (slope + h d.f) + a^2 d.K0^-1 d / 2 + h sum mu N s0 (log cosh change),
@@ -344,61 +392,91 @@ def solve_contact(
         for i in range(4):
             kr, kd = 0.0, 0.0
             for j in range(4):
-                kr += plant[inverse + 4 * i + j] * r[j]
-                kd += plant[inverse + 4 * i + j] * d[j]
-            slope += kr * d[i]
-            curvature += kd * d[i]
-            along += d[i] * f[i]
+                kr += plant[inverse + 4 * i + j] * work[r + j]
+                kd += plant[inverse + 4 * i + j] * work[d + j]
+            slope += kr * work[d + i]
+            curvature += kd * work[d + i]
+            along += work[d + i] * work[f + i]
         step = 1.0
         for _ in range(LINE_SEARCH_HALVINGS):
             fall = step * (slope + h * along) + 0.5 * step * step * curvature
             for i in range(4):
-                change = _log_cosh_change(s[i] / scale, step * d[i] / scale)
+                change = _log_cosh_change(work[s + i] * inv_scale, step * work[d + i] * inv_scale)
                 fall += h * mu * plant[P_LOADS + i] * scale * change
             if fall <= ARMIJO * step * slope:
                 break
             step *= 0.5
         for i in range(4):
-            s[i] += step * d[i]
-        _contact_forces(s, plant, f)
-        largest = _contact_residual(c, h, plant, s, f, g, r)
+            work[s + i] += step * work[d + i]
+        _contact_forces(work, s, f, g, plant, inv_scale)
+        largest = _contact_residual(work, h, plant, s, f, r)
 
 
 @_inline
-def traction_euler_step(
-    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray
-) -> None:
-    """One semi-implicit Euler step of the slip model (module docstring) of ``h`` from ``x``, in place.
+def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
+    """The slips at ``x``, their forces and slopes, into ``work``: a guess for :func:`solve_contact`."""
+    _slip_at(x, plant, work, CONTACT_SLIP)
+    _contact_forces(work, CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, plant, 1.0 / plant[P_SLIP_SCALE])
 
-    ``rates`` is :func:`traction_derivative`'s ``dx/dt`` at ``x`` (with the actuator's part); its
-    contact forces, those at the start of the step, are replaced by the forces at its end, which
-    ``S_GROUND_IMPULSE`` integrates. Newton's method starts from the slips at the start of the
-    step. ``work`` holds at least :data:`STEP_SCRATCH` entries.
+
+@_inline
+def _rotate_velocity(x: np.ndarray, w: float, h: float) -> None:
+    """Rotate ``x``'s ``(v_x, v_y)`` by ``-w h``: the velocity-product terms over ``h`` at yaw rate ``w``.
+
+    The rotation is the Cayley transform ``(I - A / 2)^-1 (I + A / 2)`` of ``A = -w h [[0, -1], [1,
+    0]]``: orthogonal exactly, so that the velocity products' power stays zero, as in the equations,
+    and its angle ``2 atan(w h / 2)`` is ``w h`` to third order, within the step's second order.
     """
-    vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
-    start, force, slip, guess = work[44:48], work[48:52], work[52:56], work[56:60]
-    slip_velocity(x, plant, guess)
+    a = w * h
+    q = 1.0 / (1.0 + 0.25 * a * a)
+    c, sn = (1.0 - 0.25 * a * a) * q, a * q
+    vx, vy = x[_V], x[_V + 1]
+    x[_V] = c * vx + sn * vy
+    x[_V + 1] = -sn * vx + c * vy
+
+
+@_inline
+def traction_midpoint_stage(
+    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
+) -> None:
+    """The midpoint ``Y`` of a step of ``h`` of the slip model from ``x`` (module docstring), into ``stage``.
+
+    ``Y = x + (h / 2) f(x) + (h / 2) B f_c(P Y)``: ``rates`` is :func:`traction_rates`' part of
+    ``dx/dt`` at ``x`` (with the actuator's), taken explicitly; the contact forces are solved
+    implicitly at ``Y``. Newton's method starts from the slips, forces and slopes in ``work``
+    (:func:`contact_at` of ``x``, or the midpoint of the step before) and leaves ``Y``'s there, for
+    :func:`traction_midpoint_end`. ``work`` holds at least :data:`STEP_SCRATCH` entries.
+    """
+    half = 0.5 * h
+    for i in range(x.shape[0]):
+        stage[i] = x[i] + half * rates[i]
+    stage[_V], stage[_V + 1] = x[_V], x[_V + 1]  # the velocity products as a rotation instead
+    _rotate_velocity(stage, x[_V + 2], half)
+    _slip_at(stage, plant, work, CONTACT_TARGET)  # P Y*: the slips without the forces of the step
+    solve_contact(half, plant, work)
     for i in range(4):
-        start[i] = rates[S_GROUND_IMPULSE + i]
-        force[i] = start[i]
+        work[_IMPULSE + i] = half * work[CONTACT_FORCE + i]
+    _add_contact_response(work, _IMPULSE, plant, stage)
+
+
+@_inline
+def traction_midpoint_end(
+    x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
+) -> None:
+    """The end ``x + h f(Y) + h B f_c(P Y)`` of the step whose midpoint ``Y`` is in ``stage``, in place.
+
+    ``rates`` is :func:`traction_rates`' part of ``dx/dt`` at ``Y`` (at the step's mid time)
+    and ``work`` as :func:`traction_midpoint_stage` left it, with ``Y``'s contact forces, which
+    ``S_GROUND_IMPULSE`` integrates.
+    """
+    vx, vy = x[_V], x[_V + 1]
     for i in range(x.shape[0]):
         x[i] += h * rates[i]
-    c, sn = math.cos(w * h), math.sin(w * h)  # the velocity products as the exact rotation
-    x[_V] += c * vx + sn * vy - vx - h * w * vy
-    x[_V + 1] += -sn * vx + c * vy - vy + h * w * vx
-    slip_velocity(x, plant, slip)
-    for i in range(4):  # P y* - h K0 f_start: the slips without the forces of the step
-        for j in range(4):
-            slip[i] -= h * plant[P_CONTACT_GAIN + 4 * i + j] * start[j]
-    solve_contact(slip, h, plant, guess, force, work)
+    # the velocity products as the rotation by Y's yaw rate, in two halves about the contact's impulse
+    x[_V], x[_V + 1] = vx, vy
+    _rotate_velocity(x, stage[_V + 2], 0.5 * h)
     for i in range(4):
-        start[i] = h * (force[i] - start[i])
-        x[S_GROUND_IMPULSE + i] += start[i]
-    _add_contact_response(start, plant, x)
-    # the pose and the wheel angles by the trapezoid of the velocities at both ends of the step
-    x[S_PHI] += 0.5 * h * (x[_V + 2] - w)
-    for i in range(4):
-        x[S_WHEEL_ANGLE + i] += 0.5 * h * (x[_W + i] - rates[S_WHEEL_ANGLE + i])
-    c, sn = math.cos(x[S_PHI]), math.sin(x[S_PHI])
-    x[S_X] += 0.5 * h * (c * x[_V] - sn * x[_V + 1] - rates[S_X])
-    x[S_Y] += 0.5 * h * (sn * x[_V] + c * x[_V + 1] - rates[S_Y])
+        work[_IMPULSE + i] = h * work[CONTACT_FORCE + i]
+        x[S_GROUND_IMPULSE + i] += work[_IMPULSE + i]
+    _add_contact_response(work, _IMPULSE, plant, x)
+    _rotate_velocity(x, stage[_V + 2], 0.5 * h)
