@@ -24,11 +24,12 @@ from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory
 
-__all__ = ["MEASURED_ENTRIES", "ObservationHistory", "check_history"]
+__all__ = ["ACTION_SIZE", "MEASURED_ENTRIES", "ObservationHistory", "check_history"]
 
 #: The observation entries that are measurements (``err_x``, ``err_y``, ``err_phi``, ``wheel_1..4``).
 MEASURED_ENTRIES = (0, 1, 2, 11, 12, 13, 14)
 
+#: The env's action: the normalised torques of the 4 wheels.
 ACTION_SIZE = 4
 
 

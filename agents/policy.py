@@ -29,7 +29,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, Ve
 
 from agents.actor import Layer, actor_layers, run_layers
 from agents.algorithms import algorithm_class
-from agents.history import ObservationHistory, check_history
+from agents.history import ACTION_SIZE, ObservationHistory, check_history
 from agents.native_vec_env import make_native_vec_env
 from agents.residual import (
     DEFAULT_SCALE,
@@ -59,8 +59,6 @@ __all__ = [
     "make_training_envs",
     "save_policy",
 ]
-
-ACTION_SIZE = 4
 
 
 @dataclass(frozen=True)

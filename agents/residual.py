@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from agents.history import ObservationHistory
+from agents.history import ACTION_SIZE, ObservationHistory
 from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation import Policy
 from mecanum_gym.specs import check_real
@@ -29,7 +29,6 @@ from mecanum_gym.specs import check_real
 __all__ = [
     "DEFAULT_SCALE",
     "SHIFTED_ENTRIES",
-    "TORQUE_SIZE",
     "BasePolicy",
     "ResidualComposition",
     "ResidualWrapper",
@@ -47,8 +46,6 @@ __all__ = [
 #: off-policy warm-up) perturb but do not destabilise the scripted controller.
 DEFAULT_SCALE = 0.2
 
-#: Entries of the residual action that are torques (the env's action).
-TORQUE_SIZE = 4
 #: The observation entries a reference shift moves: the pose errors ``err_x``, ``err_y``,
 #: ``err_phi`` ("reference minus measured"), so that the base controller tracks the shifted pose.
 SHIFTED_ENTRIES = (0, 1, 2)
@@ -112,8 +109,8 @@ def check_reference_shift(shift: float) -> float:
 
 
 def residual_action_size(reference_shift: float) -> int:
-    """The residual action's size: 4 torques, then 3 reference shifts if ``reference_shift > 0``."""
-    return TORQUE_SIZE + (len(SHIFTED_ENTRIES) if reference_shift > 0.0 else 0)
+    """The residual action's size: the env's 4 torques, then 3 reference shifts if ``reference_shift > 0``."""
+    return ACTION_SIZE + (len(SHIFTED_ENTRIES) if reference_shift > 0.0 else 0)
 
 
 def make_base_policy(
@@ -269,9 +266,9 @@ class ResidualComposition:
             raise RuntimeError("compose() called before observe(): reset the env first")
         residual = np.asarray(residual)
         if self.reference_shift > 0.0:
-            shift = np.clip(np.asarray(residual[:, TORQUE_SIZE:], dtype=np.float32), -1.0, 1.0)
+            shift = np.clip(np.asarray(residual[:, ACTION_SIZE:], dtype=np.float32), -1.0, 1.0)
             self.shift = np.float32(self.reference_shift) * shift
-            residual = residual[:, :TORQUE_SIZE]
+            residual = residual[:, :ACTION_SIZE]
         applied = compose_action(self.base_action, residual, self.scale)
         previous = self.applied
         if previous is None or previous.shape != applied.shape:
