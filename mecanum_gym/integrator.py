@@ -247,15 +247,14 @@ def traction_piece(
             for j in range(4):
                 d[j] += noise[j]
             _set_inputs(u, d, zero, inputs)
+            at = x if half == 0 else stage
+            actuator_derivative(at, inputs, plant, rates)
+            traction_rates(t, at, inputs, plant, rates)
             if half == 0:
-                actuator_derivative(x, inputs, plant, rates)
-                traction_rates(t, x, inputs, plant, rates)
                 if k == 0 or stops:  # else the scratch holds the contact of the midpoint before
                     contact_at(x, plant, scratch)
                 traction_midpoint_stage(x, rates, h, plant, scratch, stage)
             else:
-                actuator_derivative(stage, inputs, plant, rates)
-                traction_rates(t, stage, inputs, plant, rates)
                 traction_midpoint_end(x, rates, h, plant, scratch, stage)
         if stops:
             coulomb_step(x, plant, h)
