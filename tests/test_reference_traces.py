@@ -1,9 +1,12 @@
-"""Rollouts of every preset reproduce, bit for bit, the traces recorded before the kernel's redesign.
+"""Rollouts of every preset reproduce, bit for bit, recorded traces.
 
-The traces in ``tests/data/reference_traces.npz`` were recorded with the kernel of 16-20
-positional arguments, before the plant became an encoded row; the env with no real-robot effect
-configured must still give exactly those numbers. ``python tests/test_reference_traces.py``
-records them again (only ever from a commit whose rollouts are known to be right).
+The traces in ``tests/data/reference_traces.npz`` of the rigid presets were first recorded with
+the kernel of 16-20 positional arguments, before the plant became an encoded row; the env with no
+real-robot effect configured must still give exactly those numbers. Those of the presets with
+real-robot effects or slip (:data:`EFFECT_PRESETS`) were recorded with the kernel that produced the
+README's tables for them, so that a change meant to be a speed-up alone is shown to be one.
+``python tests/test_reference_traces.py`` records them all again (only ever from a commit whose
+rollouts are known to be right).
 """
 
 from __future__ import annotations
@@ -27,7 +30,10 @@ SEEDS = (3, 2027)
 #: 17 s: through the ``paper`` disturbance window (10-16 s); every 50th record is kept.
 STEPS = 1700
 STRIDE = 50
-INFO_KEYS = ("time", "pose", "reference", "wheel_speeds", "torque", "disturbance", "saturated")
+INFO_KEYS = (
+    "time", "pose", "reference", "wheel_speeds", "torque_command", "torque", "disturbance", "saturated",
+    "body_velocity", "wheel_slip", "traction_force",
+)  # fmt: skip
 VECTOR_SCENARIOS: dict[str, Any] = {
     "randomized": "randomized",
     "square": "square",
@@ -42,6 +48,8 @@ VECTOR_SCENARIOS: dict[str, Any] = {
             {"name": "sine", "amplitude": 2.0, "angular_frequency": 9.0, "start": 0.02},
         ],
     },
+    "randomized_s2r": "randomized_s2r",
+    "randomized_s2r_slip": "randomized_s2r_slip",
 }
 #: The presets of the recordings (those added since have their own tests).
 RECORDED_PRESETS = (
@@ -53,7 +61,9 @@ RECORDED_PRESETS = (
     "randomized",
     "square",
 )
-CASES = [(name, seed) for name in RECORDED_PRESETS for seed in SEEDS]
+#: The presets with real-robot effects or slip.
+EFFECT_PRESETS = ("paper_s2r", "randomized_s2r", "randomized_s2r_slip", "slippery")
+CASES = [(name, seed) for name in RECORDED_PRESETS + EFFECT_PRESETS for seed in SEEDS]
 
 
 def tracking_law(obs: NDArray[np.float32], k: int, torque_limit: float) -> NDArray[np.float64]:
@@ -136,7 +146,7 @@ def test_vector_env_reproduces_the_recorded_trace(recorded: dict) -> None:
 if __name__ == "__main__":
     traces = all_traces()
     np.savez_compressed(TRACES, **traces)
-    lengths = {name: len(traces[f"{name}/{SEEDS[0]}/time"]) for name in RECORDED_PRESETS}
+    lengths = {name: len(traces[f"{name}/{SEEDS[0]}/time"]) for name in RECORDED_PRESETS + EFFECT_PRESETS}
     print(
         f"wrote {TRACES} ({TRACES.stat().st_size / 1e3:.0f} kB); records per trace: {lengths}",
         file=sys.stderr,
