@@ -98,6 +98,22 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
         out[S_WHEEL_ANGLE + j] = speed
 
 
+@_inline
+def _soft_thresholded(g: float, threshold: float, m: float) -> float:
+    """``copysign(max(|g| - threshold, 0), g) / m`` for ``threshold > 0``, bit for bit.
+
+    The numerator is picked among ``g - threshold``, ``g + threshold`` (which is ``-(|g| -
+    threshold)`` exactly) and ``copysign(0, g)``, each computed from ``g`` at once and selected
+    without a branch (one expression: split into statements, it compiles to branches): fewer
+    operations one after the other than the formula's, on the coordinate descent's chain of
+    dependencies (each update needs the one before).
+    """
+    numerator = (
+        g - threshold if g > threshold else (g + threshold if not g >= -threshold else math.copysign(0.0, g))
+    )
+    return numerator / m
+
+
 @_jit
 def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
     """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
@@ -131,7 +147,7 @@ def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
                 if k != j:
                     g -= m * x[S_WHEEL_SPEED + k]
             mjj = plant[P_INERTIA + 5 * j]
-            new = math.copysign(max(abs(g) - threshold, 0.0), g) / mjj
+            new = _soft_thresholded(g, threshold, mjj)
             change = max(change, abs(new - x[S_WHEEL_SPEED + j]))
             x[S_WHEEL_SPEED + j] = new
         if change <= COULOMB_TOLERANCE:
