@@ -78,8 +78,10 @@ def _check(obj: Any, where: str, optional: str) -> None:
 
 
 def _sample(obj: T, rng: np.random.Generator) -> T:
-    """A copy with every range drawn from ``rng``, in field order (fixed values draw nothing)."""
+    """A copy with every range drawn from ``rng``, in field order; ``obj`` itself if it has no range."""
     values = {f.name: getattr(obj, f.name) for f in fields(obj)}
+    if not any(isinstance(v, tuple) for v in values.values()):
+        return obj
     drawn: dict[str, Any] = {k: v if v is None else draw(v, rng) for k, v in values.items()}
     return type(obj)(**drawn)
 

@@ -16,6 +16,7 @@ uses the one consistent with the kinematics.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -71,9 +72,7 @@ class RobotParams:
 
     def replace(self, **changes: float) -> RobotParams:
         """Return a copy with some fields changed (validated again)."""
-        return RobotParams(
-            **{**asdict(self), **check_fields(RobotParams, changes, "robot", noun="parameter")}
-        )
+        return dataclasses.replace(self, **check_fields(RobotParams, changes, "robot", noun="parameter"))
 
     def to_dict(self) -> dict[str, float]:
         """The parameters as a plain dict (for YAML, JSON and ``info``)."""

@@ -22,6 +22,7 @@ from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.jit import compiled
 from mecanum_gym.observation import OBS_SIZE
 from mecanum_gym.plant import Actuator, encode_plant, friction_rate, lag_rate, line_rate, whole_periods
+from mecanum_gym.plant_cache import PlantRowCache
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import EpisodeDraw, Scenario
 from mecanum_gym.specs import check_real
@@ -139,6 +140,23 @@ class SimulationConfig:
         return self.control_period / self.physics_substeps
 
 
+#: The arrays of :class:`~mecanum_gym.kernel.Batch` whose rows start an episode at zero.
+_CLEARED_AT_START = (
+    "state",
+    "steps",
+    "reward",
+    "torque_command",
+    "torque",
+    "mean_dist",
+    "mean_windowed",
+    "saturated",
+    "delay_line",
+    "encoder_count",
+    "wheel_slip",
+    "traction_force",
+)
+
+
 def _check_kinds(draw: EpisodeDraw) -> None:
     """Refuse rows of a kind the kernel cannot evaluate (it raises too, but not inside a parallel loop)."""
     if int(draw.trajectory[0]) not in layout.TRAJ_KINDS:
@@ -215,6 +233,7 @@ class BatchSimulator:
             traction_force=np.zeros((n, 4)),
         )
         self.robots: list[RobotParams | None] = [None] * n
+        self._plant_rows = PlantRowCache()
         self.all_rows = np.ones(n, dtype=bool)
         # The kernel reads the action and the mask of active rows from these, so that its
         # arguments keep their types and its compiled code is called directly (see _kernels).
@@ -302,41 +321,51 @@ class BatchSimulator:
             )
 
     def load(self, rows: Sequence[int] | NDArray[np.integer], draws: Sequence[EpisodeDraw]) -> None:
-        """Start new episodes on ``rows`` from ``draws`` (robot at rest at the drawn pose)."""
+        """Start new episodes on ``rows`` from ``draws`` (robot at rest at the drawn pose).
+
+        Every draw is checked before any row changes. Plant rows are made once per distinct plant
+        (:class:`~mecanum_gym.plant_cache.PlantRowCache`), and each array is written for all
+        rows at once.
+
+        :raises ValueError: a draw whose disturbance table does not fit the scenario, of an
+            unknown trajectory or disturbance kind, or whose robot RK4 cannot integrate stably.
+        """
+        if len(rows) != len(draws):
+            raise ValueError(f"{len(rows)} rows but {len(draws)} episode draws")
         b = self.batch
-        for i, draw in zip(rows, draws, strict=True):
+        plants = []
+        for draw in draws:
             if draw.disturbances.shape != b.dist.shape[1:]:
                 raise ValueError("episode draw does not match the scenario's disturbance table")
             _check_kinds(draw)
-            self._check_stable(draw.robot, draw.actuator)
+            plants.append(self._plant_rows.row(draw, self._plant_row))
+        index = np.asarray(rows, dtype=np.int64)
+        for name in _CLEARED_AT_START:
+            getattr(b, name)[index] = 0
+        b.status[index] = layout.STATUS_OK
+        b.state[index, layout.S_POSE : layout.S_POSE + 3] = [draw.initial_pose for draw in draws]
+        b.plant[index] = plants
+        b.traj[index] = [draw.trajectory for draw in draws]
+        b.dist[index] = [draw.disturbances for draw in draws]
+        b.keys[index] = [draw.noise_key for draw in draws]
+        for i, draw in zip(index.tolist(), draws, strict=True):
             self.robots[i] = draw.robot
-            b.state[i] = 0.0
-            b.state[i, layout.S_POSE : layout.S_POSE + 3] = draw.initial_pose
-            b.steps[i] = 0
-            b.plant[i] = encode_plant(
-                draw.robot,
-                draw.actuator,
-                draw.sensors,
-                self.scenario.torque_limit,
-                self.config.control_period,
-            )
-            b.plant[i, layout.P_DYNAMICS] = BODY_MODELS[self.scenario.body_model]
-            encode_body(draw.robot, b.plant[i], *(draw.traction or ()))
-            b.traj[i] = draw.trajectory
-            b.dist[i] = draw.disturbances
-            b.keys[i] = np.uint64(draw.noise_key)
-            b.reward[i] = 0.0
-            b.status[i] = layout.STATUS_OK
-            b.torque_command[i] = 0.0
-            b.torque[i] = 0.0
-            b.mean_dist[i] = 0.0
-            b.mean_windowed[i] = 0.0
-            b.saturated[i] = False
-            b.delay_line[i] = 0.0
-            b.encoder_count[i] = 0.0
-            b.wheel_slip[i] = 0.0
-            b.traction_force[i] = 0.0
-        kernel.reset_rows(np.asarray(rows, dtype=np.int64), b)
+        kernel.reset_rows(index, b)
+
+    def _plant_row(self, draw: EpisodeDraw) -> NDArray[np.float64]:
+        """The plant row of ``draw``, from its robot, actuator, sensors and traction alone.
+
+        Those are what :func:`~mecanum_gym.plant_cache.plant_key` reads: a row is kept by them.
+
+        :raises ValueError: a robot or actuator RK4 cannot integrate stably at this config.
+        """
+        self._check_stable(draw.robot, draw.actuator)
+        row = encode_plant(
+            draw.robot, draw.actuator, draw.sensors, self.scenario.torque_limit, self.config.control_period
+        )
+        row[layout.P_DYNAMICS] = BODY_MODELS[self.scenario.body_model]
+        encode_body(draw.robot, row, *(draw.traction or ()))
+        return row
 
     def step(self, action: NDArray[np.floating], active: NDArray[np.bool_] | None = None) -> None:
         """Advance the ``active`` rows (default all) by one control period.

@@ -8,6 +8,7 @@ uniformly at every reset).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -45,8 +46,18 @@ class ParameterUncertainty:
                 raise ValueError(f"uncertainty.{field.name} must be > 0, got {value!r}")
             object.__setattr__(self, field.name, value)
 
+    @cached_property
+    def exact(self) -> bool:
+        """Every factor is exactly 1.0: the true robot is the nominal one."""
+        return all(getattr(self, f.name) == 1.0 for f in fields(self))
+
     def sample(self, nominal: RobotParams, rng: np.random.Generator) -> RobotParams:
-        """The true parameters of one episode, drawing the ranges from ``rng`` in field order."""
+        """The true parameters of one episode, drawing the ranges from ``rng`` in field order.
+
+        With every factor exactly 1.0 (nothing drawn) it is ``nominal`` itself.
+        """
+        if self.exact:
+            return nominal
         return nominal.replace(
             **{f.name: getattr(nominal, f.name) * draw(getattr(self, f.name), rng) for f in fields(self)}
         )
