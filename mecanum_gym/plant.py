@@ -48,6 +48,9 @@ __all__ = [
     "Sensors",
     "encode_plant",
     "friction_rate",
+    "lag_rate",
+    "least_inertia",
+    "line_rate",
     "make_actuator",
     "make_sensors",
     "whole_periods",
@@ -220,34 +223,37 @@ def encode_plant(
     return row
 
 
-def _least_inertia(robot: RobotParams, free_wheels: bool) -> float:
-    """``min eig(M)``, or ``I_w`` of a wheel that turns on its own (the slip model's wheels)."""
-    return robot.wheel_inertia if free_wheels else float(np.linalg.eigvalsh(inertia_matrix(robot))[0])
+def least_inertia(robot: RobotParams) -> float:
+    """``min eig(M) = I_w``, in closed form.
+
+    The rows of ``F`` are orthogonal, so ``M = m (Fx^T Fx + Fy^T Fy) + Iz Fw^T Fw + Iw I`` has the
+    eigenvalue ``I_w`` on the wheel speeds ``(1, 1, -1, -1)``, which ``F`` maps to no motion of the
+    body, and ``I_w`` plus a term >= 0 on the other three. It is also the inertia of a wheel that
+    turns on its own (the slip model's wheels).
+    """
+    return robot.wheel_inertia
 
 
-def friction_rate(robot: RobotParams, free_wheels: bool = False) -> float:
+def friction_rate(robot: RobotParams) -> float:
     """The fastest decay rate of the wheel dynamics, ``max eig(M^-1 D) = D / min eig(M)``, 1/s.
 
-    :param free_wheels: of a wheel alone, ``D / I_w``, instead.
+    The same ``D / I_w`` for a wheel alone (:func:`least_inertia`).
     """
-    return robot.friction / _least_inertia(robot, free_wheels)
+    return robot.friction / least_inertia(robot)
 
 
-def line_rate(
-    robot: RobotParams, actuator: Actuator, torque_limit: float, free_wheels: bool = False
-) -> float:
+def line_rate(robot: RobotParams, actuator: Actuator, torque_limit: float) -> float:
     """The fastest decay the torque-speed line adds, ``torque_limit / (no_load_speed min eig(M))``, 1/s.
 
     On the line the torque falls by ``torque_limit / no_load_speed`` per rad/s of wheel speed, a
-    damping like the viscous friction's; the smallest ``no_load_speed`` is the worst.
-
-    :param free_wheels: of a wheel alone (``I_w`` instead of ``min eig(M)``).
+    damping like the viscous friction's; the smallest ``no_load_speed`` is the worst. The same for
+    a wheel alone (:func:`least_inertia`).
     """
     if actuator.no_load_speed is None:
         return 0.0
     speed = actuator.no_load_speed
     low = speed[0] if isinstance(speed, tuple) else speed
-    return torque_limit / (low * _least_inertia(robot, free_wheels))
+    return torque_limit / (low * least_inertia(robot))
 
 
 def lag_rate(actuator: Actuator) -> float:

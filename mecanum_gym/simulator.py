@@ -140,6 +140,11 @@ class SimulationConfig:
         return self.control_period / self.physics_substeps
 
 
+#: :data:`TERMINATION_REASONS` indexed by status (None: not terminated).
+_REASON_OF_STATUS = np.array(
+    [TERMINATION_REASONS.get(status) for status in range(max(TERMINATION_REASONS) + 1)], dtype=object
+)
+
 #: The arrays of :class:`~mecanum_gym.kernel.Batch` whose rows start an episode at zero.
 _CLEARED_AT_START = (
     "state",
@@ -291,10 +296,8 @@ class BatchSimulator:
             h /= self.config.slip_substeps
             limit, method = EULER_STABILITY_LIMIT, "the slip model's explicit midpoint step"
         rates = {
-            "the fastest wheel mode decays": friction_rate(robot, free),
-            "the torque-speed line damps the wheels": line_rate(
-                robot, actuator, self.scenario.torque_limit, free
-            ),
+            "the fastest wheel mode decays": friction_rate(robot),
+            "the torque-speed line damps the wheels": line_rate(robot, actuator, self.scenario.torque_limit),
             "the actuator lag decays (1 / time_constant)": lag_rate(actuator),
         }
         what, rate = max(rates.items(), key=lambda item: item[1])
@@ -423,6 +426,12 @@ class BatchSimulator:
     def termination_reason(self, i: int) -> str | None:
         """Why row ``i``'s episode terminated, or None."""
         return TERMINATION_REASONS.get(int(self.batch.status[i]))
+
+    def termination_reasons(self, rows: NDArray[np.bool_]) -> NDArray[np.object_]:
+        """``(N,)`` :meth:`termination_reason` of each of ``rows``, None in the other rows."""
+        reasons = np.full(self.num_rows, None, dtype=object)
+        reasons[rows] = _REASON_OF_STATUS[self.batch.status[rows]]
+        return reasons
 
     def info(self, i: int) -> dict[str, Any]:
         """``info`` of row ``i`` in physical units (float64 copies, Python scalars)."""

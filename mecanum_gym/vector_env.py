@@ -263,29 +263,43 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             )
 
     def _infos(self, rows: NDArray[np.intp] | None) -> dict[str, Any]:
-        """The info of ``SyncVectorEnv`` layout for ``rows`` (None: every robot)."""
+        """The info of ``SyncVectorEnv`` layout for ``rows`` (None: every robot).
+
+        Every array is the caller's own: later steps never change it (see :func:`fresh_copies`).
+        """
         sim = self.sim
-        mask = np.ones(self.num_envs, dtype=bool)
-        if rows is not None:
-            mask = np.zeros(self.num_envs, dtype=bool)
-            mask[rows] = True
-
-        def masked(values: NDArray[Any]) -> NDArray[Any]:
-            return (
-                values.copy()
-                if rows is None
-                else np.where(mask.reshape((-1,) + (1,) * (values.ndim - 1)), values, 0).astype(values.dtype)
-            )
-
-        infos: dict[str, Any] = {}
-        for key, value in sim.info_arrays().items():
-            infos[key] = masked(np.asarray(value))
-            infos[f"_{key}"] = mask.copy()
-        ended = np.flatnonzero(mask & sim.terminated)
-        if ended.size:
-            reasons = np.full(self.num_envs, None, dtype=object)
-            for i in ended:
-                reasons[i] = sim.termination_reason(int(i))
-            infos["termination_reason"] = reasons
-            infos["_termination_reason"] = np.isin(np.arange(self.num_envs), ended)
+        infos = fresh_copies(sim.info_arrays())
+        # one mask per key and one for termination_reason, each its own row of one allocation
+        masks = np.zeros((len(infos) + 1, self.num_envs), dtype=bool)
+        *key_masks, ended = masks
+        if rows is None:
+            masks[:-1] = True
+        else:
+            masks[:-1, rows] = True
+            for values in infos.values():
+                values[~key_masks[0]] = 0
+        infos.update({f"_{key}": mask for key, mask in zip(list(infos), key_masks, strict=True)})
+        np.logical_and(key_masks[0], sim.terminated, out=ended)
+        if ended.any():
+            infos["termination_reason"] = sim.termination_reasons(ended)
+            infos["_termination_reason"] = ended
         return infos
+
+
+def fresh_copies(arrays: dict[str, NDArray[Any]]) -> dict[str, NDArray[Any]]:
+    """C-contiguous copies of ``arrays``, those of one dtype parts of one new buffer.
+
+    One allocation of a few MB instead of a dozen of a few hundred kB: numpy maps a buffer of
+    4 MB or more in huge pages where the system allows, so that the first writes to fresh memory
+    cost a few page faults instead of one per 4 kB page.
+    """
+    copies: dict[str, NDArray[Any]] = {}
+    for dtype in dict.fromkeys(values.dtype for values in arrays.values()):
+        group = {key: values for key, values in arrays.items() if values.dtype == dtype}
+        buffer = np.empty(sum(values.size for values in group.values()), dtype=dtype)
+        start = 0
+        for key, values in group.items():
+            copies[key] = buffer[start : start + values.size].reshape(values.shape)
+            np.copyto(copies[key], values)
+            start += values.size
+    return {key: copies[key] for key in arrays}
