@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mecanum_gym.plant import least_inertia
 from mecanum_gym.robot import (
     RobotParams,
     body_to_world,
@@ -45,6 +46,15 @@ def test_inertia_matrix_is_symmetric_positive_definite(robot: RobotParams) -> No
     null = np.array([1.0, 1.0, -1.0, -1.0]) / 2.0
     np.testing.assert_allclose(forward_kinematics_matrix(robot) @ null, 0.0, atol=1e-15)
     np.testing.assert_allclose(null @ m @ null, robot.wheel_inertia, rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_least_inertia_is_the_least_eigenvalue_of_the_inertia_matrix(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    robot = RobotParams(*(rng.uniform(0.05, 3.0, 7) * [98.0, 4.1, 0.029, 0.4, 0.09, 0.52, 0.36]))
+    eigenvalues = np.linalg.eigvalsh(inertia_matrix(robot))
+    assert least_inertia(robot) == pytest.approx(eigenvalues[0], rel=1e-13)
+    assert eigenvalues[1] > robot.wheel_inertia * (1.0 + 1e-9)  # the only mode with I_w alone
 
 
 def test_closed_form_of_notes_and_the_papers_printed_numbering() -> None:

@@ -10,6 +10,8 @@ from mecanum_gym import scenarios as scenarios_module
 from mecanum_gym import signals
 from mecanum_gym.disturbances import make_disturbances, paper_disturbance
 from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.plant import Actuator, Sensors
+from mecanum_gym.robot import RobotParams
 from mecanum_gym.scenarios import PRESETS, make_scenario
 from mecanum_gym.trajectories import TRAJECTORIES, evaluate_row, make_trajectory
 from mecanum_gym.uncertainty import ParameterUncertainty
@@ -120,6 +122,22 @@ def test_uncertainty_draws_stay_in_their_ranges_and_fixed_factors_apply() -> Non
     assert masses.min() >= 0.8 * 98 and masses.max() <= 1.6 * 98 and masses.std() > 10
     assert all(r.friction == pytest.approx(1.2) for r in robots)
     assert len(uncertainty.corners(nominal)) == 2
+
+
+def test_fixed_parts_of_a_draw_draw_nothing_and_are_not_rebuilt() -> None:
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    nominal = RobotParams()
+    assert ParameterUncertainty().sample(nominal, rng) is nominal
+    actuator, sensors = Actuator(delay=0.01, time_constant=0.03), Sensors(encoder_counts=2048.0)
+    assert actuator.sample(rng) is actuator and sensors.sample(rng) is sensors
+    assert ParameterUncertainty(mass=1.5).sample(nominal, rng) == nominal.replace(mass=147.0)
+    assert rng.bit_generator.state == state
+    # ranges are drawn in field order
+    twin = np.random.default_rng(0)
+    drawn = ParameterUncertainty(mass=(1.0, 2.0), friction=(0.5, 1.0)).sample(nominal, rng)
+    assert drawn.mass == 98.0 * twin.uniform(1.0, 2.0) and drawn.friction == 0.4 * twin.uniform(0.5, 1.0)
+    assert Actuator(time_constant=(0.01, 0.05)).sample(rng).time_constant == twin.uniform(0.01, 0.05)
 
 
 def test_controllers_never_see_the_true_plant() -> None:
