@@ -265,10 +265,10 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
     def _infos(self, rows: NDArray[np.intp] | None) -> dict[str, Any]:
         """The info of ``SyncVectorEnv`` layout for ``rows`` (None: every robot).
 
-        Every array is the caller's own: later steps never change it (see :func:`fresh_copies`).
+        Every array is the caller's own: later steps never change it (see :func:`_fresh_copies`).
         """
         sim = self.sim
-        infos = fresh_copies(sim.info_arrays())
+        infos = _fresh_copies(sim.info_arrays())
         # one mask per key and one for termination_reason, each its own row of one allocation
         masks = np.zeros((len(infos) + 1, self.num_envs), dtype=bool)
         *key_masks, ended = masks
@@ -286,7 +286,7 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         return infos
 
 
-def fresh_copies(arrays: dict[str, NDArray[Any]]) -> dict[str, NDArray[Any]]:
+def _fresh_copies(arrays: dict[str, NDArray[Any]]) -> dict[str, NDArray[Any]]:
     """C-contiguous copies of ``arrays``, those of one dtype parts of one new buffer.
 
     One allocation of a few MB instead of a dozen of a few hundred kB: numpy maps a buffer of
