@@ -89,6 +89,7 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         self._robot_attrs: dict[str, list[Any]] = {}
         self._has_reset = np.zeros(self.num_envs, dtype=bool)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._info_copies = FreshCopies(self.sim.info_arrays())
 
     def _rng(self, i: int) -> np.random.Generator:
         """Robot ``i``'s generator, made from fresh entropy on first use (as ``Env.np_random``)."""
@@ -265,10 +266,10 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
     def _infos(self, rows: NDArray[np.intp] | None) -> dict[str, Any]:
         """The info of ``SyncVectorEnv`` layout for ``rows`` (None: every robot).
 
-        Every array is the caller's own: later steps never change it (see :func:`_fresh_copies`).
+        Every array is the caller's own: later steps never change it (see :class:`FreshCopies`).
         """
         sim = self.sim
-        infos = _fresh_copies(sim.info_arrays())
+        infos = self._info_copies(sim.info_arrays())
         # one mask per key and one for termination_reason, each its own row of one allocation
         masks = np.zeros((len(infos) + 1, self.num_envs), dtype=bool)
         *key_masks, ended = masks
@@ -286,20 +287,42 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
         return infos
 
 
-def _fresh_copies(arrays: dict[str, NDArray[Any]]) -> dict[str, NDArray[Any]]:
-    """C-contiguous copies of ``arrays``, those of one dtype parts of one new buffer.
+#: From this many bytes on, :class:`FreshCopies` copies into one buffer per dtype.
+ONE_BUFFER_BYTES = 1 << 20
 
-    One allocation of a few MB instead of a dozen of a few hundred kB: numpy maps a buffer of
-    4 MB or more in huge pages where the system allows, so that the first writes to fresh memory
-    cost a few page faults instead of one per 4 kB page.
+
+class FreshCopies:
+    """Copies of a fixed set of arrays (same keys, shapes and dtypes at every call), each C-contiguous.
+
+    From :data:`ONE_BUFFER_BYTES` in all on, the copies of one dtype are parts of one new buffer:
+    one block of a few MB instead of a dozen of a few hundred kB, which the allocator (glibc's,
+    which raises its thresholds to the largest block freed) keeps for the next step's copies,
+    where the dozen smaller ones go back to the system and each of their pages faults in again
+    at the next step. Below it, each array is copied on its own (fewer steps per copy).
+
+    :param arrays: the arrays as they will be given, for their keys, shapes and dtypes.
     """
-    copies: dict[str, NDArray[Any]] = {}
-    for dtype in dict.fromkeys(values.dtype for values in arrays.values()):
-        group = {key: values for key, values in arrays.items() if values.dtype == dtype}
-        buffer = np.empty(sum(values.size for values in group.values()), dtype=dtype)
-        start = 0
-        for key, values in group.items():
-            copies[key] = buffer[start : start + values.size].reshape(values.shape)
-            np.copyto(copies[key], values)
-            start += values.size
-    return {key: copies[key] for key in arrays}
+
+    def __init__(self, arrays: dict[str, NDArray[Any]]) -> None:
+        self.one_buffer = sum(values.nbytes for values in arrays.values()) >= ONE_BUFFER_BYTES
+        self._dtypes = list(dict.fromkeys(values.dtype for values in arrays.values()))
+        self._sizes = [0] * len(self._dtypes)
+        #: (key, buffer, start, stop, shape) of each copy, in the order of ``arrays``
+        self._parts: list[tuple[str, int, int, int, tuple[int, ...]]] = []
+        for key, values in arrays.items():
+            buffer = self._dtypes.index(values.dtype)
+            start = self._sizes[buffer]
+            self._sizes[buffer] += values.size
+            self._parts.append((key, buffer, start, start + values.size, values.shape))
+
+    def __call__(self, arrays: dict[str, NDArray[Any]]) -> dict[str, NDArray[Any]]:
+        """Fresh copies of ``arrays`` (with the keys, shapes and dtypes given at construction)."""
+        if not self.one_buffer:
+            return {key: values.copy() for key, values in arrays.items()}
+        buffers = [np.empty(size, dtype=dtype) for dtype, size in zip(self._dtypes, self._sizes, strict=True)]
+        copies: dict[str, NDArray[Any]] = {}
+        for key, buffer, start, stop, shape in self._parts:
+            copy = buffers[buffer][start:stop].reshape(shape)
+            copy[...] = arrays[key]
+            copies[key] = copy
+        return copies

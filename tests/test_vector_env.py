@@ -203,26 +203,30 @@ def test_max_episode_steps_truncates_as_the_time_limit_of_sync() -> None:
         MecanumTrackVectorEnv(2, max_episode_steps=0)
 
 
-def test_infos_are_the_callers_own_arrays_and_masks() -> None:
-    env = MecanumTrackVectorEnv(4, scenario="paper", error_bound=1.05, duration=0.3)
+@pytest.mark.parametrize("n", [4, 4096])
+def test_infos_are_the_callers_own_arrays_and_masks(n: int) -> None:
+    env = MecanumTrackVectorEnv(n, scenario="paper", error_bound=1.05, duration=0.3)
+    assert env._info_copies.one_buffer == (n == 4096)  # both ways of copying
     _, infos = env.reset(seed=3)
     kept = [(infos, {key: value.copy() for key, value in infos.items()})]
-    actions = np.random.default_rng(1).uniform(-1.5, 1.5, (130, 4, 4)).astype(np.float32)
+    actions = np.random.default_rng(1).uniform(-1.5, 1.5, (130, n, 4)).astype(np.float32)
     terminated_seen = False
-    for action in actions:
+    for k, action in enumerate(actions):
         _, _, terminated, _, infos = env.step(action)
-        kept.append((infos, {key: value.copy() for key, value in infos.items()}))
+        for key, value in env.sim.info_arrays().items():
+            np.testing.assert_array_equal(infos[key], value, err_msg=key)
+            assert infos[key].flags.c_contiguous and infos[key].flags.writeable, key
         if terminated.any():
             terminated_seen = True
-            reasons = [env.sim.termination_reason(i) for i in range(4)]
+            reasons = [env.sim.termination_reason(i) for i in range(n)]
             assert infos["termination_reason"].tolist() == reasons
             np.testing.assert_array_equal(infos["_termination_reason"], terminated)
-        for key, value in infos.items():
-            assert value.flags.c_contiguous and value.flags.writeable, key
         # each mask is its own array: a consumer that writes one changes no other
         infos["_pose"][:] = False
         assert infos["_time"].all() and infos["_pose"].sum() == 0
         infos["_pose"][:] = True
+        if k % 20 == 0 or terminated.any():
+            kept.append((infos, {key: value.copy() for key, value in infos.items()}))
     assert terminated_seen
     for infos, copies in kept:  # no later step changed an earlier one's arrays
         for key, value in copies.items():
