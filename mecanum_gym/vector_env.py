@@ -277,8 +277,9 @@ class MecanumTrackVectorEnv(ControlInterface, VectorEnv):
             masks[:-1] = True
         else:
             masks[:-1, rows] = True
+            others = ~key_masks[0]
             for values in infos.values():
-                values[~key_masks[0]] = 0
+                values[others] = 0
         infos.update({f"_{key}": mask for key, mask in zip(list(infos), key_masks, strict=True)})
         np.logical_and(key_masks[0], sim.terminated, out=ended)
         if ended.any():
