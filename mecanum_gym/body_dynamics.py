@@ -90,6 +90,7 @@ __all__ = [
     "STEP_SCRATCH",
     "contact_at",
     "encode_body",
+    "encode_contact",
     "ground_force_of_wheels",
     "newton_euler_derivative",
     "slip_velocity",
@@ -141,7 +142,8 @@ def encode_body(
     """Write the body models' part of the plant row ``row`` (``P_MASS`` to ``P_CONTACT_GAIN_INV``).
 
     For a ``traction`` row (``P_DYNAMICS`` already set) ``P_INERTIA`` becomes ``I_w I``: the dry
-    friction acts on each wheel alone (:func:`~mecanum_gym.actuator.coulomb_step`).
+    friction acts on each wheel alone (:func:`~mecanum_gym.actuator.coulomb_step`). The contact's
+    entries are :func:`encode_contact`'s; the rest depends on the robot alone.
 
     :param robot: the true robot.
     :param row: the plant row.
@@ -154,9 +156,7 @@ def encode_body(
     row[P_WHEEL_INERTIA] = robot.wheel_inertia
     row[P_RADIUS] = robot.wheel_radius
     row[P_LEVER] = robot.lever
-    row[P_MU] = friction_coefficient
-    row[P_SLIP_SCALE] = slip_velocity_scale
-    row[P_LOADS : P_LOADS + 4] = np.zeros(4) if loads is None else loads
+    encode_contact(row, friction_coefficient, slip_velocity_scale, loads)
     jac = inverse_kinematics_matrix(robot)
     body_mass = np.diag([robot.mass, robot.mass, robot.yaw_inertia])
     row[P_RIGID_INV : P_RIGID_INV + 9] = np.linalg.inv(body_mass + robot.wheel_inertia * jac.T @ jac).ravel()
@@ -166,6 +166,24 @@ def encode_body(
     row[P_CONTACT_GAIN_INV : P_CONTACT_GAIN_INV + 16] = np.linalg.inv(gain).ravel()
     if row[P_DYNAMICS] == DYNAMICS_TRACTION:  # each wheel alone carries its dry friction
         row[P_INERTIA : P_INERTIA + 16] = (robot.wheel_inertia * np.eye(4)).ravel()
+
+
+def encode_contact(
+    row: NDArray[np.float64],
+    friction_coefficient: float = 0.0,
+    slip_velocity_scale: float = 1.0,
+    loads: NDArray[np.float64] | None = None,
+) -> None:
+    """Write the contact's entries of the plant row ``row``: ``P_MU``, ``P_SLIP_SCALE``, ``P_LOADS``.
+
+    :param row: the plant row.
+    :param friction_coefficient: ``mu``.
+    :param slip_velocity_scale: ``s_0``, m/s.
+    :param loads: normal loads of wheels 1 to 4, N (None: 0).
+    """
+    row[P_MU] = friction_coefficient
+    row[P_SLIP_SCALE] = slip_velocity_scale
+    row[P_LOADS : P_LOADS + 4] = np.zeros(4) if loads is None else loads
 
 
 @_inline

@@ -5,7 +5,9 @@ plant row of such an episode (matrix inverses and a stability check) would cost 
 rest of its start if it were made again each time. :class:`PlantRowCache` keeps the rows it has
 made, keyed by the exact float64 bits of what a row is made of (:func:`plant_key`), so that an
 equal plant gets the same row bit for bit and any other value, even a zero of the other sign,
-gets a row of its own.
+gets a row of its own. The contact's entries (friction coefficient, slip scale, normal loads,
+drawn per episode on a slippery floor) are not part of a kept row: the simulator writes them
+for each episode (:func:`~mecanum_gym.body_dynamics.encode_contact`).
 """
 
 from __future__ import annotations
@@ -31,15 +33,11 @@ _sensor_values = attrgetter(*(f.name for f in fields(Sensors)))
 
 
 def plant_key(draw: EpisodeDraw) -> bytes:
-    """The bits of everything of ``draw`` its plant row is made of: robot, actuator, sensors, traction.
+    """The bits of everything of ``draw`` its plant row but the contact is made of: robot, actuator, sensors.
 
-    A ``None`` (no torque-speed line, exact encoders) is NaN, which no valid field holds; a draw
-    without traction has a shorter key than one with.
+    A ``None`` (no torque-speed line, exact encoders) is NaN, which no valid field holds.
     """
     values = [*_robot_values(draw.robot), *_actuator_values(draw.actuator), *_sensor_values(draw.sensors)]
-    if draw.traction is not None:
-        friction_coefficient, slip_velocity_scale, loads = draw.traction
-        values += [friction_coefficient, slip_velocity_scale, *loads]
     return struct.pack(f"{len(values)}d", *(math.nan if v is None else v for v in values))
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym import kernel, layout
-from mecanum_gym.body_dynamics import encode_body
+from mecanum_gym.body_dynamics import encode_body, encode_contact
 from mecanum_gym.info import INFO_FIELDS
 from mecanum_gym.jit import compiled
 from mecanum_gym.observation import OBS_SIZE
@@ -353,10 +353,12 @@ class BatchSimulator:
         b.keys[index] = [draw.noise_key for draw in draws]
         for i, draw in zip(index.tolist(), draws, strict=True):
             self.robots[i] = draw.robot
+            if draw.traction is not None:  # the floor of this episode
+                encode_contact(b.plant[i], *draw.traction)
         kernel.reset_rows(index, b)
 
     def _plant_row(self, draw: EpisodeDraw) -> NDArray[np.float64]:
-        """The plant row of ``draw``, from its robot, actuator, sensors and traction alone.
+        """The plant row of ``draw`` but the contact's entries, from its robot, actuator and sensors alone.
 
         Those are what :func:`~mecanum_gym.plant_cache.plant_key` reads: a row is kept by them.
 
@@ -367,7 +369,7 @@ class BatchSimulator:
             draw.robot, draw.actuator, draw.sensors, self.scenario.torque_limit, self.config.control_period
         )
         row[layout.P_DYNAMICS] = BODY_MODELS[self.scenario.body_model]
-        encode_body(draw.robot, row, *(draw.traction or ()))
+        encode_body(draw.robot, row)
         return row
 
     def step(self, action: NDArray[np.floating], active: NDArray[np.bool_] | None = None) -> None:

@@ -40,8 +40,9 @@ def test_each_row_is_encode_plant_and_encode_body_of_its_draw(name: str, seed: i
     rng = np.random.default_rng(seed)
     for rows in ([0, 1, 2, 3, 4, 5, 6, 7], [5, 2], [7], [0, 3, 6, 1, 4]):
         load_and_compare(sim, rows, [scenario.draw(rng) for _ in rows])
-    # a preset that repeats its plant encodes it once, the others (drawn robot or floor) once per episode
-    assert len(sim._plant_rows) == (1 if name.startswith("paper") else 16)
+    # a preset that repeats its robot encodes its row once (a floor drawn per episode is written
+    # per episode), the others once per episode
+    assert len(sim._plant_rows) == (1 if name in ("paper", "paper_s2r", "slippery") else 16)
 
 
 def test_a_kept_row_never_serves_another_plant() -> None:
