@@ -112,13 +112,10 @@ CONTACT_TARGET = 0
 CONTACT_SLIP = 4
 CONTACT_FORCE = 8
 CONTACT_SLOPE = 12
-# the rest of the scratch: the residual and Newton step at the iterate, the forces, slopes and
-# residual at the trial point, the LU factors of the Newton matrix, the impulses of the step
-_RESIDUAL, _STEP = 16, 20
-_TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL = 24, 28, 32, 36
-_LU, _IMPULSE = 40, 56
+# the rest of the scratch: the impulses of the step
+_IMPULSE = 16
 #: Scratch entries the slip model's step needs (:func:`traction_midpoint_stage`).
-STEP_SCRATCH = 60
+STEP_SCRATCH = 20
 #: Halvings of the Newton step at most in the line search, and the Armijo constant.
 LINE_SEARCH_HALVINGS = 40
 ARMIJO = 1e-4
@@ -298,36 +295,154 @@ def _log_cosh_change(a: float, delta: float) -> float:
 
 
 @_inline
-def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray, inv_scale: float) -> None:
-    """The contact forces ``-mu N tanh(s / s_0)`` at the slips ``s`` and their slopes ``g``.
+def _force_and_slope(slip: float, bound: float, inv_scale: float) -> tuple[float, float]:
+    """One wheel's contact force ``-bound tanh(slip / s_0)`` and its slope ``-(bound / s_0) (1 - tanh^2)``.
 
-    ``s``, ``f`` and ``g`` are offsets of 4-vectors in ``work``; ``g_i = -(mu N_i / s_0) (1 -
-    tanh^2)``; ``inv_scale`` is ``1 / s_0``.
+    ``bound`` is ``mu N_i``, ``inv_scale`` is ``1 / s_0``.
     """
-    mu = plant[P_MU]
-    for i in range(4):
-        bound = mu * plant[P_LOADS + i]
-        z = work[s + i] * inv_scale
-        e = math.expm1(-2.0 * abs(z))
-        slope = math.copysign(-e / (2.0 + e), z)
-        work[f + i] = -bound * slope
-        work[g + i] = -bound * inv_scale * (1.0 - slope * slope)
+    z = slip * inv_scale
+    e = math.expm1(-2.0 * abs(z))
+    slope = math.copysign(-e / (2.0 + e), z)
+    return -bound * slope, -bound * inv_scale * (1.0 - slope * slope)
 
 
 @_inline
-def _contact_residual(work: np.ndarray, h: float, plant: np.ndarray, s: int, f: int, r: int) -> float:
-    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f``; returns ``max |r_i|``.
+def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray, inv_scale: float) -> None:
+    """The contact forces ``-mu N tanh(s / s_0)`` at the slips ``s`` and their slopes ``g``.
 
-    ``s``, ``f`` and ``r`` are offsets of 4-vectors in ``work``, ``c`` is at :data:`CONTACT_TARGET`.
+    ``s``, ``f`` and ``g`` are offsets of 4-vectors in ``work``; ``inv_scale`` is ``1 / s_0``.
     """
-    largest = 0.0
+    mu = plant[P_MU]
     for i in range(4):
-        acc = 0.0
-        for j in range(4):
-            acc += plant[P_CONTACT_GAIN + 4 * i + j] * work[f + j]
-        work[r + i] = work[s + i] - work[CONTACT_TARGET + i] - h * acc
-        largest = max(largest, abs(work[r + i]))
-    return largest
+        work[f + i], work[g + i] = _force_and_slope(work[s + i], mu * plant[P_LOADS + i], inv_scale)
+
+
+# The contact solve keeps its 4-vectors (tuples) and 4x4 matrices (16-tuples, row-major) in local
+# variables: read from ``work`` and ``plant`` once, they stay in registers, where entries of arrays
+# that may alias one another are stored and loaded again at each use. Every value is computed by
+# the same operations in the same order as by the loops over the scratch that they replace.
+Vector = tuple[float, float, float, float]
+
+
+@_inline
+def _vector(a: np.ndarray, at: int) -> Vector:
+    """``a[at:at+4]`` as a tuple."""
+    return a[at], a[at + 1], a[at + 2], a[at + 3]
+
+
+@_inline
+def _matrix(a: np.ndarray, at: int) -> tuple[float, ...]:
+    """The row-major 4x4 matrix ``a[at:at+16]`` as a 16-tuple."""
+    return _vector(a, at) + _vector(a, at + 4) + _vector(a, at + 8) + _vector(a, at + 12)
+
+
+@_inline
+def _store(a: np.ndarray, at: int, v: Vector) -> None:
+    """``a[at:at+4] = v``."""
+    a[at], a[at + 1], a[at + 2], a[at + 3] = v
+
+
+@_inline
+def _dot(a: Vector, b: Vector) -> float:
+    """``a . b``, summed from 0 in index order."""
+    return 0.0 + a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+@_inline
+def _times(m: tuple[float, ...], v: Vector) -> Vector:
+    """``m v`` of the row-major 16-tuple ``m``, each entry summed from 0 in column order."""
+    return (
+        _dot((m[0], m[1], m[2], m[3]), v),
+        _dot((m[4], m[5], m[6], m[7]), v),
+        _dot((m[8], m[9], m[10], m[11]), v),
+        _dot((m[12], m[13], m[14], m[15]), v),
+    )
+
+
+@_inline
+def _forces(s: Vector, bound: Vector, inv_scale: float) -> tuple[Vector, Vector]:
+    """The contact forces at the slips ``s`` and their slopes (:func:`_force_and_slope` of each wheel)."""
+    f0, g0 = _force_and_slope(s[0], bound[0], inv_scale)
+    f1, g1 = _force_and_slope(s[1], bound[1], inv_scale)
+    f2, g2 = _force_and_slope(s[2], bound[2], inv_scale)
+    f3, g3 = _force_and_slope(s[3], bound[3], inv_scale)
+    return (f0, f1, f2, f3), (g0, g1, g2, g3)
+
+
+@_inline
+def _contact_residual(
+    s: Vector, c: Vector, f: Vector, gain: tuple[float, ...], h: float
+) -> tuple[Vector, float]:
+    """``r = s - c - h K0 f`` of the slips ``s`` and forces ``f`` (``gain`` is ``K0``), and ``max |r_i|``."""
+    k = _times(gain, f)
+    r = (s[0] - c[0] - h * k[0], s[1] - c[1] - h * k[1], s[2] - c[2] - h * k[2], s[3] - c[3] - h * k[3])
+    largest = max(max(max(max(0.0, abs(r[0])), abs(r[1])), abs(r[2])), abs(r[3]))
+    return r, largest
+
+
+@_inline
+def _newton_step(h: float, k: tuple[float, ...], g: Vector, r: Vector) -> Vector:
+    """The step ``d`` that solves ``(I - h K0 G) d = -r`` (``k`` is ``K0``, ``G = diag(g)``).
+
+    LU factors without pivoting (see :func:`solve_contact`), written out: ``a_ij`` are the entries
+    as elimination leaves them, ``p_i`` the reciprocals of the pivots.
+    """
+    g0, g1, g2, g3 = g
+    a00, a01, a02, a03 = 1.0 - h * k[0] * g0, 0.0 - h * k[1] * g1, 0.0 - h * k[2] * g2, 0.0 - h * k[3] * g3
+    a10, a11, a12, a13 = 0.0 - h * k[4] * g0, 1.0 - h * k[5] * g1, 0.0 - h * k[6] * g2, 0.0 - h * k[7] * g3
+    a20, a21, a22, a23 = 0.0 - h * k[8] * g0, 0.0 - h * k[9] * g1, 1.0 - h * k[10] * g2, 0.0 - h * k[11] * g3
+    a30, a31, a32, a33 = (
+        0.0 - h * k[12] * g0,
+        0.0 - h * k[13] * g1,
+        0.0 - h * k[14] * g2,
+        1.0 - h * k[15] * g3,
+    )
+    p0 = 1.0 / a00
+    a10, a20, a30 = a10 * p0, a20 * p0, a30 * p0
+    a11, a12, a13 = a11 - a10 * a01, a12 - a10 * a02, a13 - a10 * a03
+    a21, a22, a23 = a21 - a20 * a01, a22 - a20 * a02, a23 - a20 * a03
+    a31, a32, a33 = a31 - a30 * a01, a32 - a30 * a02, a33 - a30 * a03
+    p1 = 1.0 / a11
+    a21, a31 = a21 * p1, a31 * p1
+    a22, a23 = a22 - a21 * a12, a23 - a21 * a13
+    a32, a33 = a32 - a31 * a12, a33 - a31 * a13
+    p2 = 1.0 / a22
+    a32 = a32 * p2
+    a33 = a33 - a32 * a23
+    p3 = 1.0 / a33
+    y0 = -r[0]
+    y1 = -r[1] - a10 * y0
+    y2 = -r[2] - a20 * y0 - a21 * y1
+    y3 = -r[3] - a30 * y0 - a31 * y1 - a32 * y2
+    d3 = y3 * p3
+    d2 = (y2 - a23 * d3) * p2
+    d1 = (y1 - a12 * d2 - a13 * d3) * p1
+    d0 = (y0 - a01 * d1 - a02 * d2 - a03 * d3) * p0
+    return d0, d1, d2, d3
+
+
+@_inline
+def _line_search(h: float, plant: np.ndarray, s: Vector, d: Vector, r: Vector, f: Vector) -> float:
+    """The fraction ``2^-k`` of the Newton step ``d`` from ``s`` at which ``Phi`` falls by Armijo's rule.
+
+    ``r`` and ``f`` are the residual and the forces at ``s`` (see :func:`solve_contact`).
+    """
+    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
+    inv_scale = 1.0 / scale
+    # Phi(s + a d) - Phi(s) = a (slope + h d.f) + a^2 d.K0^-1 d / 2 + h sum mu N s0 (log cosh change),
+    # slope = d.K0^-1 r < 0 (K0^-1 (s - c) = K0^-1 r + h f)
+    inverse = _matrix(plant, P_CONTACT_GAIN_INV)
+    slope, curvature, along = _dot(_times(inverse, r), d), _dot(_times(inverse, d), d), _dot(d, f)
+    step = 1.0
+    for _ in range(LINE_SEARCH_HALVINGS):
+        fall = step * (slope + h * along) + 0.5 * step * step * curvature
+        for i in range(4):
+            change = _log_cosh_change(s[i] * inv_scale, step * d[i] * inv_scale)
+            fall += h * mu * plant[P_LOADS + i] * scale * change
+        if fall <= ARMIJO * step * slope:
+            break
+        step *= 0.5
+    return step
 
 
 @_inline
@@ -348,68 +463,31 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
     positive definite ``K0``, positive. ``work`` holds at least :data:`STEP_SCRATCH` entries
     (offsets, not views: a view costs reference counting).
     """
-    mu, scale = plant[P_MU], plant[P_SLIP_SCALE]
-    inv_scale = 1.0 / scale
-    gain, inverse = P_CONTACT_GAIN, P_CONTACT_GAIN_INV
-    s, f, g, r, d = CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, _RESIDUAL, _STEP
-    trial, f1, g1, r1, lu = _TRIAL, _TRIAL_FORCE, _TRIAL_SLOPE, _TRIAL_RESIDUAL, _LU
-    largest = _contact_residual(work, h, plant, s, f, r)
+    mu, inv_scale = plant[P_MU], 1.0 / plant[P_SLIP_SCALE]
+    loads = _vector(plant, P_LOADS)
+    bound = (mu * loads[0], mu * loads[1], mu * loads[2], mu * loads[3])
+    gain = _matrix(plant, P_CONTACT_GAIN)
+    c = _vector(work, CONTACT_TARGET)
+    s, f, g = _vector(work, CONTACT_SLIP), _vector(work, CONTACT_FORCE), _vector(work, CONTACT_SLOPE)
+    r, largest = _contact_residual(s, c, f, gain, h)
     for _ in range(CONTACT_ITERATIONS):
         if largest <= CONTACT_TOLERANCE:
-            return
-        for i in range(4):
-            for j in range(4):
-                work[lu + 4 * i + j] = (1.0 if i == j else 0.0) - h * plant[gain + 4 * i + j] * work[g + j]
-        # LU factors without pivoting; the diagonal keeps the reciprocals of the pivots
-        for p in range(4):
-            pivot = 1.0 / work[lu + 5 * p]
-            work[lu + 5 * p] = pivot
-            for i in range(p + 1, 4):
-                work[lu + 4 * i + p] *= pivot
-                for j in range(p + 1, 4):
-                    work[lu + 4 * i + j] -= work[lu + 4 * i + p] * work[lu + 4 * p + j]
-        for i in range(4):
-            work[d + i] = -work[r + i]
-            for j in range(i):
-                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
-        for i in range(3, -1, -1):
-            for j in range(i + 1, 4):
-                work[d + i] -= work[lu + 4 * i + j] * work[d + j]
-            work[d + i] *= work[lu + 5 * i]
-        for i in range(4):
-            work[trial + i] = work[s + i] + work[d + i]
-        _contact_forces(work, trial, f1, g1, plant, inv_scale)
-        next_largest = _contact_residual(work, h, plant, trial, f1, r1)
-        if next_largest <= 0.5 * largest:
-            for i in range(4):
-                work[s + i], work[f + i] = work[trial + i], work[f1 + i]
-                work[g + i], work[r + i] = work[g1 + i], work[r1 + i]
-            largest = next_largest
-            continue
-        # Phi(s + a d) - Phi(s) = a (slope + h d.f) + a^2 d.K0^-1 d / 2 + h sum mu N s0 (log cosh change),
-        # slope = d.K0^-1 r < 0 (K0^-1 (s - c) = K0^-1 r + h f)
-        slope, curvature, along = 0.0, 0.0, 0.0
-        for i in range(4):
-            kr, kd = 0.0, 0.0
-            for j in range(4):
-                kr += plant[inverse + 4 * i + j] * work[r + j]
-                kd += plant[inverse + 4 * i + j] * work[d + j]
-            slope += kr * work[d + i]
-            curvature += kd * work[d + i]
-            along += work[d + i] * work[f + i]
-        step = 1.0
-        for _ in range(LINE_SEARCH_HALVINGS):
-            fall = step * (slope + h * along) + 0.5 * step * step * curvature
-            for i in range(4):
-                change = _log_cosh_change(work[s + i] * inv_scale, step * work[d + i] * inv_scale)
-                fall += h * mu * plant[P_LOADS + i] * scale * change
-            if fall <= ARMIJO * step * slope:
-                break
-            step *= 0.5
-        for i in range(4):
-            work[s + i] += step * work[d + i]
-        _contact_forces(work, s, f, g, plant, inv_scale)
-        largest = _contact_residual(work, h, plant, s, f, r)
+            break
+        d = _newton_step(h, gain, g, r)
+        trial = (s[0] + d[0], s[1] + d[1], s[2] + d[2], s[3] + d[3])
+        trial_f, trial_g = _forces(trial, bound, inv_scale)
+        trial_r, trial_largest = _contact_residual(trial, c, trial_f, gain, h)
+        if not trial_largest <= 0.5 * largest:  # (not >: a NaN residual goes to the line search)
+            step = _line_search(h, plant, s, d, r, f)
+            if step != 1.0:  # at the full step, s + 1.0 d is the trial point, whose forces are known
+                s = (s[0] + step * d[0], s[1] + step * d[1], s[2] + step * d[2], s[3] + step * d[3])
+                f, g = _forces(s, bound, inv_scale)
+                r, largest = _contact_residual(s, c, f, gain, h)
+                continue
+        s, f, g, r, largest = trial, trial_f, trial_g, trial_r, trial_largest
+    _store(work, CONTACT_SLIP, s)
+    _store(work, CONTACT_FORCE, f)
+    _store(work, CONTACT_SLOPE, g)
 
 
 @_inline
