@@ -6,6 +6,11 @@ Every loop is warmed up first (the first call compiles the kernel) and calibrate
 repetition runs about ``seconds``; its rate is steps over wall time. Resets on episode ends are
 part of the loop. Loops compared in a ratio alternate repetition by repetition, so that a change
 in the machine's load falls on both.
+
+Under random actions no robot of a fresh vector env ends its episode for about 300 steps; after
+that, 5-30 robots of 16384 start a new episode at every step, for good. The loops of the targets
+at N = 16384 first run :data:`SUSTAINED_WARMUP` steps, so that they time that sustained regime,
+episode starts included, not the first steps of a batch that has just been reset.
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ import mecanum_gym
 from benchmarks.timing import Report, Sample, calibrate, interleaved, run_child
 
 CARTPOLE_ID = "CartPole-v1"
+
+#: Untimed steps before the sustained loops: past the first episode ends under random actions.
+SUSTAINED_WARMUP = 600
 
 
 class EpisodeLoop:
@@ -56,12 +64,15 @@ class ActionLoop:
 
     :param env: the env, already reset; it has ``num_envs`` and ``step(actions)``.
     :param seconds: the duration of one repetition, s.
+    :param warmup: untimed steps before the calibration (with actions of their own).
     """
 
-    def __init__(self, env: Any, seconds: float, seed: int = 0) -> None:
+    def __init__(self, env: Any, seconds: float, seed: int = 0, warmup: int = 0) -> None:
         self.env = env
         self.num_envs = env.num_envs
         self._rng = np.random.default_rng(seed)
+        for _ in range(warmup):
+            env.step(self._rng.uniform(-1.0, 1.0, size=(self.num_envs, 4)).astype(np.float32))
         self._actions: list[np.ndarray] = []
         self.steps = calibrate(self._run, seconds)
         self._run(self.steps)  # draws the rest of the actions
@@ -87,14 +98,21 @@ class VectorLoop(ActionLoop):
     :param mode: ``"vector_entry_point"`` (the native vector env) or ``"sync"``.
     :param seconds: the duration of one repetition, s.
     :param scenario: the scenario preset.
+    :param warmup: untimed steps after the reset (:data:`SUSTAINED_WARMUP` for the sustained regime).
     """
 
     def __init__(
-        self, num_envs: int, mode: str, seconds: float, seed: int = 0, scenario: str = "paper"
+        self,
+        num_envs: int,
+        mode: str,
+        seconds: float,
+        seed: int = 0,
+        scenario: str = "paper",
+        warmup: int = 0,
     ) -> None:
         env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs, vectorization_mode=mode, scenario=scenario)
         env.reset(seed=seed)
-        super().__init__(env, seconds, seed)
+        super().__init__(env, seconds, seed, warmup)
 
 
 def single_env_rates(env_id: str, repeats: int, seconds: float) -> list[float]:
@@ -148,26 +166,38 @@ def vector_env(
                     "native vs sync at N = 16384 >= 20x", f"{ratios.median:.1f}x", ratios.median >= 20
                 )
         if n == 16384 and "native" in samples:
-            rate = samples["native"].median
+            loop = VectorLoop(n, "vector_entry_point", seconds, warmup=SUSTAINED_WARMUP)
+            sustained = Sample(tuple(loop.rate() for _ in range(repeats)))
+            loop.env.close()
+            report.line(
+                f"native vector env, N = {n}, sustained (after {SUSTAINED_WARMUP} steps)",
+                sustained.format(" env-steps/s"),
+            )
+            rate = sustained.median
             report.check(
-                "native vector env at N = 16384 >= 2M env-steps/s", f"{rate / 1e6:.2f}M/s", rate >= 2e6
+                "native vector env at N = 16384 >= 2M env-steps/s (sustained)",
+                f"{rate / 1e6:.2f}M/s",
+                rate >= 2e6,
             )
 
 
 def compare_scenarios(
     report: Report, num_envs: int, repeats: int, seconds: float, rigid: str, other: str, what: str
 ) -> tuple[Sample, Sample, Sample]:
-    """The native vector env on preset ``other`` against preset ``rigid``, interleaved; prints both.
+    """The native vector env on preset ``other`` against preset ``rigid``, interleaved, each in its
+    sustained regime (after :data:`SUSTAINED_WARMUP` steps); prints both.
 
     :return: the two rates and their ratios ``other / rigid`` per repetition pair.
     """
-    base, changed = interleaved(
-        [VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name).rate for name in (rigid, other)],
-        repeats,
-    )
+    loops = [
+        VectorLoop(num_envs, "vector_entry_point", seconds, scenario=name, warmup=SUSTAINED_WARMUP)
+        for name in (rigid, other)
+    ]
+    base, changed = interleaved([loop.rate for loop in loops], repeats)
     ratios = Sample(tuple(c / b for c, b in zip(changed.values, base.values, strict=True)))
-    report.line(f"native vector env, N = {num_envs}, {rigid} (rigid)", base.format(" env-steps/s"))
-    report.line(f"native vector env, N = {num_envs}, {other} ({what})", changed.format(" env-steps/s"))
+    for name, what_it_is, sample in ((rigid, "rigid", base), (other, what, changed)):
+        label = f"native vector env, N = {num_envs}, {name} ({what_it_is}, sustained)"
+        report.line(label, sample.format(" env-steps/s"))
     report.line(f"ratio {other} / {rigid} (per rep pair)", ratios.format("x", prefixes=False))
     return base, changed, ratios
 

@@ -116,7 +116,7 @@ QUICK = Settings(
 #: Every target, for the summary of those a run leaves out (a section or a size not run).
 TARGETS = (
     "single env >= 0.5x CartPole-v1",
-    "native vector env at N = 16384 >= 2M env-steps/s",
+    "native vector env at N = 16384 >= 2M env-steps/s (sustained)",
     "native vs sync at N = 16384 >= 20x",
     "randomized_s2r vs randomized at N = 16384 >= 0.6x",
     "slippery at N = 16384 >= 0.5M env-steps/s",
