@@ -7,10 +7,10 @@ repetition runs about ``seconds``; its rate is steps over wall time. Resets on e
 part of the loop. Loops compared in a ratio alternate repetition by repetition, so that a change
 in the machine's load falls on both.
 
-Under random actions no robot of a fresh vector env ends its episode for about 300 steps; after
-that, 5-30 robots of 16384 start a new episode at every step, for good. The loops of the targets
-at N = 16384 first run :data:`SUSTAINED_WARMUP` steps, so that they time that sustained regime,
-episode starts included, not the first steps of a batch that has just been reset.
+Under random actions the robots of a freshly reset vector env run for a few hundred steps before
+the first leave the error bound; from then on some of them start a new episode at every step.
+The loops of the targets at N = 16384 first run :data:`SUSTAINED_WARMUP` steps, so that they time
+that sustained regime, episode starts included, not the first steps of a batch just reset.
 """
 
 from __future__ import annotations
