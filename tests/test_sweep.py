@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 import os
@@ -206,8 +207,12 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_trials(
     assert [row["status"] for row in read_trials(out)] == ["done", "unfinished"]
     assert sweep_main(["--config", str(path), "--out", str(out), "--resume"]) == 0
     assert finished.read_text() == before  # the finished trial was not run again
-    steps = _reported_steps(interrupted)  # the interrupted one went on from its checkpoint
-    assert steps == sorted(set(steps)) and steps[-1] == 320
+    # The interrupted one went on from its last checkpoint, not from the start. A report whose
+    # checkpoint Tune had not committed when the sweep was interrupted is made again on resume:
+    # that one, at most, comes twice, one after the other.
+    steps = _reported_steps(interrupted)
+    assert steps[-1] == 320 and len(steps) - len(set(steps)) <= 1
+    assert all(later >= earlier for earlier, later in itertools.pairwise(steps))
     trials = read_trials(out)
     assert [row["status"] for row in trials] == ["done", "done"]
     assert all(math.isfinite(float(row["best/randomized/position_rmse"])) for row in trials)
