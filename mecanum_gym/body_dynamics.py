@@ -324,17 +324,6 @@ def _force_and_slope(slip: float, bound: float, inv_scale: float) -> tuple[float
     return -bound * slope, -bound * inv_scale * (1.0 - slope * slope)
 
 
-@_inline
-def _contact_forces(work: np.ndarray, s: int, f: int, g: int, plant: np.ndarray, inv_scale: float) -> None:
-    """The contact forces ``-mu N tanh(s / s_0)`` at the slips ``s`` and their slopes ``g``.
-
-    ``s``, ``f`` and ``g`` are offsets of 4-vectors in ``work``; ``inv_scale`` is ``1 / s_0``.
-    """
-    mu = plant[P_MU]
-    for i in range(4):
-        work[f + i], work[g + i] = _force_and_slope(work[s + i], mu * plant[P_LOADS + i], inv_scale)
-
-
 # The contact solve keeps its 4-vectors (tuples) and 4x4 matrices (16-tuples, row-major) in local
 # variables: read from ``work`` and ``plant`` once, they stay in registers, where entries of arrays
 # that may alias one another are stored and loaded again at each use. Every value is computed by
@@ -375,6 +364,13 @@ def _times(m: tuple[float, ...], v: Vector) -> Vector:
         _dot((m[8], m[9], m[10], m[11]), v),
         _dot((m[12], m[13], m[14], m[15]), v),
     )
+
+
+@_inline
+def _bounds(plant: np.ndarray) -> Vector:
+    """``mu N_i`` of each wheel: the largest force its contact can carry."""
+    mu, loads = plant[P_MU], _vector(plant, P_LOADS)
+    return mu * loads[0], mu * loads[1], mu * loads[2], mu * loads[3]
 
 
 @_inline
@@ -481,9 +477,7 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
     positive definite ``K0``, positive. ``work`` holds at least :data:`STEP_SCRATCH` entries
     (offsets, not views: a view costs reference counting).
     """
-    mu, inv_scale = plant[P_MU], 1.0 / plant[P_SLIP_SCALE]
-    loads = _vector(plant, P_LOADS)
-    bound = (mu * loads[0], mu * loads[1], mu * loads[2], mu * loads[3])
+    bound, inv_scale = _bounds(plant), 1.0 / plant[P_SLIP_SCALE]
     gain = _matrix(plant, P_CONTACT_GAIN)
     c = _vector(work, CONTACT_TARGET)
     s, f, g = _vector(work, CONTACT_SLIP), _vector(work, CONTACT_FORCE), _vector(work, CONTACT_SLOPE)
@@ -512,7 +506,9 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
 def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
     """The slips at ``x``, their forces and slopes, into ``work``: a guess for :func:`solve_contact`."""
     _slip_at(x, plant, work, CONTACT_SLIP)
-    _contact_forces(work, CONTACT_SLIP, CONTACT_FORCE, CONTACT_SLOPE, plant, 1.0 / plant[P_SLIP_SCALE])
+    f, g = _forces(_vector(work, CONTACT_SLIP), _bounds(plant), 1.0 / plant[P_SLIP_SCALE])
+    _store(work, CONTACT_FORCE, f)
+    _store(work, CONTACT_SLOPE, g)
 
 
 @_inline
