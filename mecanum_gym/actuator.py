@@ -32,6 +32,11 @@ from mecanum_gym.layout import (
 #: no speed by more than ``COULOMB_TOLERANCE`` rad/s).
 COULOMB_SWEEPS = 200
 COULOMB_TOLERANCE = 1e-12
+#: Sweeps of that descent between two tries of the exact solve for the wheels it stopped.
+COULOMB_SWEEPS_PER_SOLVE = 2
+
+#: The four wheel speeds at the start of a dry-friction step.
+Speeds = tuple[float, float, float, float]
 
 _jit = njit(fastmath=False, nogil=True)
 #: Small functions on the RK4 path, inlined into their callers (a call passes every array
@@ -114,41 +119,101 @@ def _soft_thresholded(g: float, threshold: float, m: float) -> float:
     return numerator / m
 
 
+@_inline
+def _descent_sweep(x: np.ndarray, start: Speeds, plant: np.ndarray, threshold: float) -> float:
+    """One sweep of coordinate descent on the wheel speeds; returns the largest change of a speed."""
+    change = 0.0
+    for j in range(4):
+        # g = M_jj w*_j - sum_{k != j} M_jk (w_k - w*_k) = (M w*)_j - sum_{k != j} M_jk w_k
+        g = 0.0
+        for k in range(4):
+            m = plant[P_INERTIA + 4 * j + k]
+            g += m * start[k]
+            if k != j:
+                g -= m * x[S_WHEEL_SPEED + k]
+        new = _soft_thresholded(g, threshold, plant[P_INERTIA + 5 * j])
+        change = max(change, abs(new - x[S_WHEEL_SPEED + j]))
+        x[S_WHEEL_SPEED + j] = new
+    return change
+
+
+@_inline
+def _solve_active_set(
+    x: np.ndarray, start: Speeds, plant: np.ndarray, threshold: float, scratch: np.ndarray
+) -> bool:
+    """Write the minimiser of :func:`coulomb_step`'s problem to ``x`` if the active set of ``x`` is its own.
+
+    The wheels at rest in ``x`` are held at rest and the others ``F`` keep their directions
+    ``s_F``: then the speeds of ``F`` solve ``M_FF w_F = (M w*)_F - h F_c s_F`` (Gaussian
+    elimination; ``M_FF`` is positive definite). They are the minimiser if the optimality
+    conditions hold: each wheel of ``F`` turns the way it was taken to, and each wheel at rest has
+    ``|(M (w* - w))_j| <= h F_c``. Returns whether they hold (and ``x`` was written).
+    ``scratch`` holds 20 numbers.
+    """
+    a, b = scratch[:16], scratch[16:20]
+    for i in range(4):
+        free = x[S_WHEEL_SPEED + i] != 0.0
+        r = 0.0
+        for k in range(4):
+            m = plant[P_INERTIA + 4 * i + k]
+            r += m * start[k]
+            a[4 * i + k] = m if free and x[S_WHEEL_SPEED + k] != 0.0 else (1.0 if i == k else 0.0)
+        b[i] = (r - threshold if x[S_WHEEL_SPEED + i] > 0.0 else r + threshold) if free else 0.0
+    for p in range(3):
+        for i in range(p + 1, 4):
+            f = a[4 * i + p] / a[5 * p]
+            for k in range(p + 1, 4):
+                a[4 * i + k] -= f * a[4 * p + k]
+            b[i] -= f * b[p]
+    for i in range(3, -1, -1):
+        v = b[i]
+        for k in range(i + 1, 4):
+            v -= a[4 * i + k] * b[k]
+        b[i] = v / a[5 * i]
+    for i in range(4):
+        w = x[S_WHEEL_SPEED + i]
+        if w != 0.0:
+            if b[i] == 0.0 or (b[i] > 0.0) != (w > 0.0):
+                return False
+        else:
+            g = 0.0
+            for k in range(4):
+                g += plant[P_INERTIA + 4 * i + k] * (start[k] - b[k])
+            if abs(g) > threshold:
+                return False
+    for i in range(4):
+        if x[S_WHEEL_SPEED + i] != 0.0:
+            x[S_WHEEL_SPEED + i] = b[i]
+    return True
+
+
 @_jit
-def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float) -> None:
+def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float, scratch: np.ndarray) -> None:
     """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
 
     The new speeds ``w`` minimise ``(w - w*)^T M (w - w*) / 2 + h F_c sum_j |w_j|`` (``w*`` the speeds
     before, ``M`` the plant row's ``P_INERTIA``: the inertia matrix of the paper's model, ``I_w I``
-    for the slip model's free wheels, where one sweep is exact): backward Euler of ``M dw/dt =
-    -F_c sign(w)`` with the set-valued sign at rest. A wheel whose other torques stay below ``F_c``
-    stops exactly and stays at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of
-    angular momentum and does not reverse; the kinetic energy never rises (the step is the
-    proximal map of a convex function that is least at rest). Solved by coordinate descent with
-    soft thresholding, exact at convergence.
+    for the slip model's free wheels): backward Euler of ``M dw/dt = -F_c sign(w)`` with the
+    set-valued sign at rest. A wheel whose other torques stay below ``F_c`` stops exactly and stays
+    at rest (no creep, no chatter); a turning wheel loses ``h F_c`` of angular momentum and does
+    not reverse; the kinetic energy never rises (the step is the proximal map of a convex function
+    that is least at rest).
+
+    Coordinate descent with soft thresholding finds which wheels stop and which way the others
+    turn (for a diagonal ``M`` its first sweep is the minimiser). After every
+    ``COULOMB_SWEEPS_PER_SOLVE`` sweeps, the exact minimiser for the wheels it has stopped and the
+    directions it has found is tried (:func:`_solve_active_set`): it is taken if it meets the
+    optimality conditions, else the descent goes on, until no sweep changes a speed by more than
+    ``COULOMB_TOLERANCE``. ``scratch`` holds 20 numbers.
     """
     fc = plant[P_COULOMB]
     if fc <= 0.0:
         return
     threshold = h * fc
-    w0 = x[S_WHEEL_SPEED]
-    w1 = x[S_WHEEL_SPEED + 1]
-    w2 = x[S_WHEEL_SPEED + 2]
-    w3 = x[S_WHEEL_SPEED + 3]
-    start = (w0, w1, w2, w3)
-    for _ in range(COULOMB_SWEEPS):
-        change = 0.0
-        for j in range(4):
-            # g = M_jj w*_j - sum_{k != j} M_jk (w_k - w*_k) = (M w*)_j - sum_{k != j} M_jk w_k
-            g = 0.0
-            for k in range(4):
-                m = plant[P_INERTIA + 4 * j + k]
-                g += m * start[k]
-                if k != j:
-                    g -= m * x[S_WHEEL_SPEED + k]
-            mjj = plant[P_INERTIA + 5 * j]
-            new = _soft_thresholded(g, threshold, mjj)
-            change = max(change, abs(new - x[S_WHEEL_SPEED + j]))
-            x[S_WHEEL_SPEED + j] = new
-        if change <= COULOMB_TOLERANCE:
+    start = (x[S_WHEEL_SPEED], x[S_WHEEL_SPEED + 1], x[S_WHEEL_SPEED + 2], x[S_WHEEL_SPEED + 3])
+    for sweep in range(COULOMB_SWEEPS):
+        if _descent_sweep(x, start, plant, threshold) <= COULOMB_TOLERANCE:
+            return
+        solve = sweep % COULOMB_SWEEPS_PER_SOLVE == COULOMB_SWEEPS_PER_SOLVE - 1
+        if solve and _solve_active_set(x, start, plant, threshold, scratch):
             return

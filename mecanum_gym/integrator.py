@@ -208,7 +208,7 @@ def step_piece(
             for j in range(4):
                 dry[j] = 0.0
         else:
-            coulomb_step(x, plant, tb - ta)
+            coulomb_step(x, plant, tb - ta, work[5])  # the row of the RK4 stages' inputs
             return
 
 
@@ -257,7 +257,7 @@ def traction_piece(
             else:
                 traction_midpoint_end(x, rates, h, plant, scratch, stage)
         if stops:
-            coulomb_step(x, plant, h)
+            coulomb_step(x, plant, h, work[5])  # a row this function leaves free
 
 
 @_jit

@@ -4,7 +4,10 @@ The traces in ``tests/data/reference_traces.npz`` of the rigid presets were firs
 the kernel of 16-20 positional arguments, before the plant became an encoded row; the env with no
 real-robot effect configured must still give exactly those numbers. Those of the presets with
 real-robot effects or slip (:data:`EFFECT_PRESETS`) were recorded with the kernel that produced the
-README's tables for them, so that a change meant to be a speed-up alone is shown to be one.
+README's tables for them, so that a change meant to be a speed-up alone is shown to be one; those
+with dry friction on the paper's model (``paper_s2r``, ``randomized_s2r``) again when the dry
+friction's step became the exact minimiser of its problem (it moved their poses by at most 1.3e-9
+m; the other presets' traces stayed as they were, bit for bit).
 ``python tests/test_reference_traces.py`` records them all again (only ever from a commit whose
 rollouts are known to be right).
 """
