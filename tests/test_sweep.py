@@ -7,11 +7,13 @@ import itertools
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -123,12 +125,20 @@ def test_an_unreachable_cluster_or_a_bad_study_is_refused_before_anything_runs(
     assert not (tmp_path / "study").exists() and not (tmp_path / "tuned").exists()
 
 
-def test_a_two_seed_sweep_with_a_failing_trial_gives_the_table_and_the_error(
-    local_ray: None, tmp_path: Path
-) -> None:
-    path = write_sweep(tmp_path, [0, 1], failing=True)
-    out = tmp_path / "out"
+@pytest.fixture(scope="module")
+def finished_sweep(local_ray: None, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A finished two-seed sweep with a failing config: its sweep file and its output directory."""
+    directory = tmp_path_factory.mktemp("sweep")
+    path = write_sweep(directory, [0, 1], failing=True)
+    out = directory / "out"
     assert sweep_main(["--config", str(path), "--out", str(out)]) == 0
+    return path, out
+
+
+def test_a_two_seed_sweep_with_a_failing_trial_gives_the_table_and_the_error(
+    finished_sweep: tuple[Path, Path],
+) -> None:
+    path, out = finished_sweep
     trials = {(row["config"], row["seed"]): row for row in read_trials(out)}
     assert set(trials) == {
         ("residual_ppo", "0"),
@@ -154,6 +164,47 @@ def test_a_two_seed_sweep_with_a_failing_trial_gives_the_table_and_the_error(
     assert list((out / "tune").glob("residual_ppo_s0_*/checkpoint_*"))
     # a fresh sweep into the same directory is refused
     assert sweep_main(["--config", str(path), "--out", str(out)]) == 2
+
+
+def test_a_finished_sweep_is_scored_again_without_training(
+    finished_sweep: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from agents import load_policy
+
+    path, finished = finished_sweep
+    out = tmp_path / "out"
+    shutil.copytree(finished, out)
+    before = read_trials(out)
+    models = {p.stat().st_mtime_ns for p in (out / "tune").glob("*/run/*_model.zip")}
+    # the same test seeds with the same code: the same scores, bit for bit; the failures kept
+    assert sweep_main(["--config", str(path), "--out", str(out), "--rescore"]) == 0
+    assert read_trials(out) == before
+    assert {p.stat().st_mtime_ns for p in (out / "tune").glob("*/run/*_model.zip")} == models
+    assert "| residual_ppo | final | randomized | 2 | 0 |" in capsys.readouterr().out
+    # other test seeds: each score is the evaluation of that model on them
+    other = write_sweep(
+        tmp_path,
+        [0, 1],
+        failing=True,
+        test={"scenarios": ["randomized"], "seeds": [10007], "env": {"duration": 6.0}},
+    )
+    assert sweep_main(["--config", str(other), "--out", str(out), "--rescore"]) == 0
+    trials = {(row["config"], row["seed"]): row for row in read_trials(out)}
+    assert trials["diverging", "0"]["status"] == "error" and trials["diverging", "0"]["error"]
+    for seed in (0, 1):
+        (run,) = (out / "tune").glob(f"residual_ppo_s{seed}_*/run")
+        for model in ("final", "best"):
+            result = evaluate(
+                partial(load_policy, run / f"{model}_model.zip"), "randomized", [10007], {"duration": 6.0}
+            )
+            score = float(trials["residual_ppo", str(seed)][f"{model}/randomized/settled_rmse"])
+            assert score == result.summary["settled_rmse"]["mean"]
+    assert json.loads((out / "summary.json").read_text())["settings"]["test"]["seeds"] == [10007]
+    # a sweep of other seeds, or no finished sweep at all, is refused
+    assert sweep_main(["--config", str(write_sweep(tmp_path, [0])), "--out", str(out), "--rescore"]) == 2
+    assert "other configs or seeds" in capsys.readouterr().err
+    assert sweep_main(["--config", str(path), "--out", str(tmp_path / "none"), "--rescore"]) == 2
+    assert "no finished sweep" in capsys.readouterr().err
 
 
 def _finished_trials(out: Path) -> list[Path]:

@@ -3,7 +3,7 @@ r"""``mecanum-sweep``: a grid of training configs x seeds on Ray Tune, scored on
 ::
 
     mecanum-sweep --config train/configs/sweeps/residual_seeds.yaml --out runs/sweeps/residual_seeds
-                  [--address ADDR] [--num-cpus N] [--resume]
+                  [--address ADDR] [--num-cpus N] [--resume | --rescore]
 
 The sweep file (YAML, :class:`SweepConfig`) lists ``mecanum-train`` configs, the training seeds,
 overrides applied to every config, the test scenarios and seeds, and a baseline. Every (config,
@@ -19,7 +19,9 @@ are kept, unfinished ones restart from their last checkpoint, failed ones are re
 theirs.
 
 The results (:mod:`train.sweep_results`) go to ``OUT/results.md`` (printed), ``OUT/trials.csv``
-and ``OUT/summary.json``; Tune's experiment is ``OUT/tune``.
+and ``OUT/summary.json``; Tune's experiment is ``OUT/tune``. ``--rescore`` scores the models of a
+finished sweep again on the sweep file's test seeds, with the code installed now, and writes those
+three files anew (:func:`rescore_sweep`).
 """
 
 from __future__ import annotations
@@ -345,6 +347,48 @@ def run_sweep(
         for name in sweep.training
         for seed in sweep.seeds
     ]
+    comparisons = _write_results(sweep, out, trials)
+    if any(trial["status"] == "unfinished" for trial in trials):
+        raise KeyboardInterrupt(
+            f"the sweep stopped before its end (partial results in {out}); continue with --resume"
+        )
+    return comparisons
+
+
+def rescore_sweep(sweep: SweepConfig, out: str | Path) -> list[RunComparison]:
+    """Score the models of the finished trials of the sweep in ``out`` again, and write its results anew.
+
+    Each trial that ``OUT/summary.json`` lists as done has its final and best models scored on
+    ``sweep``'s test scenarios and seeds with the code installed now (:func:`score_run`); failed and
+    unfinished trials stay as they were. Nothing is trained and Ray is not needed: this is how a
+    finished sweep is scored after a change of the env or on other test seeds. The scores the
+    trials reported to Tune stay in ``OUT/tune``.
+
+    :raises ValueError: no finished sweep in ``out``, or one of other configs or seeds.
+    """
+    out = Path(out).resolve()
+    if not (out / "summary.json").is_file():
+        raise ValueError(f"no finished sweep to score again in {out} (no summary.json)")
+    written = json.loads((out / "summary.json").read_text())["trials"]
+    listed = {(trial["config"], trial["seed"]) for trial in written}
+    expected = {(name, seed) for name in sweep.training for seed in sweep.seeds}
+    if listed != expected:
+        raise ValueError(f"the sweep in {out} has other configs or seeds than this sweep file")
+    runs = {}
+    for params in (out / "tune").glob("*/params.json"):  # Tune's record of each trial's parameters
+        values = json.loads(params.read_text())
+        runs[values["config"], values["seed"]] = params.parent / "run"
+    trials = []
+    for trial in written:
+        kept = {key: trial[key] for key in ("config", "seed", "status", "error")}
+        if trial["status"] == "done":
+            kept.update(score_run(runs[trial["config"], trial["seed"]], sweep.test))
+        trials.append(kept)
+    return _write_results(sweep, out, trials)
+
+
+def _write_results(sweep: SweepConfig, out: Path, trials: list[dict[str, Any]]) -> list[RunComparison]:
+    """The comparisons of ``trials``, written with the sweep's settings into ``out``."""
     comparisons = _comparisons(sweep, trials)
     settings = {
         "sweep": sweep.name,
@@ -356,10 +400,6 @@ def run_sweep(
         "metric": sweep.metric,
     }
     write_comparisons(out, comparisons, trials, settings)
-    if any(trial["status"] == "unfinished" for trial in trials):
-        raise KeyboardInterrupt(
-            f"the sweep stopped before its end (partial results in {out}); continue with --resume"
-        )
     return comparisons
 
 
@@ -422,9 +462,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--address", help="an existing Ray cluster (default: a local Ray in this process)")
     parser.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default all)")
     parser.add_argument("--resume", action="store_true", help="continue the interrupted sweep in --out")
+    parser.add_argument(
+        "--rescore",
+        action="store_true",
+        help="score the models of the finished sweep in --out again on the test seeds (no training)",
+    )
     args = parser.parse_args(argv)
     try:
         sweep = load_sweep(args.config)
+        if args.rescore:
+            print(markdown_comparisons(rescore_sweep(sweep, args.out)))
+            return 0
         check_output(args.out, args.resume)
         check_address(args.address)
     except (FileNotFoundError, ValueError) as error:
