@@ -6,6 +6,12 @@ read-only install run by a user without a writable home, as in many containers a
 ``numba.njit(cache=True)`` refuses to decorate. :func:`njit` then compiles without a cache (so each
 process compiles the kernel again) and warns once, naming ``NUMBA_CACHE_DIR`` as the remedy.
 
+numba keeps a function's compiled code while the function's own file is unchanged, but the code
+also holds what it inlined or called from the package's other files: after an edit or a ``git
+pull`` that changes only those, it would run the old physics. So the package's functions are
+cached under the stamp of the whole package (:func:`package_stamp`, a digest of every module of
+``mecanum_gym``): any change of any module compiles them again.
+
 :func:`compiled` looks up, once, the machine code a dispatcher runs for given argument types: a
 caller that passes arguments of those same types at every call (the simulator passes its own
 arrays) skips numba's type dispatch, which for a tuple of arrays costs more than a one-robot step.
@@ -18,21 +24,65 @@ kernel's row loop cost more than the physics.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
 import numpy as np
-from numba.core import types
+from numba.core import caching, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["borrowed", "compiled", "njit"]
+__all__ = ["borrowed", "compiled", "njit", "package_stamp"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 _warned = False
+_PACKAGE = Path(__file__).resolve().parent
+
+
+@functools.cache
+def _digest(files: tuple[tuple[str, int, int], ...]) -> bytes:
+    """SHA-256 of the names and contents of ``files`` (name, mtime, size: the key of the memo)."""
+    digest = hashlib.sha256()
+    for name, _, _ in files:
+        digest.update(name.encode() + b"\0" + (_PACKAGE / name).read_bytes())
+    return digest.digest()
+
+
+def package_stamp() -> bytes:
+    """A digest of every module of ``mecanum_gym``: the source stamp of each of its cached functions."""
+    files = sorted(_PACKAGE.glob("*.py"))
+    return _digest(tuple((path.name, path.stat().st_mtime_ns, path.stat().st_size) for path in files))
+
+
+class _PackageStamped:
+    """A numba cache locator, for the package's own files, whose source stamp is :func:`package_stamp`."""
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if Path(py_file).resolve().parent != _PACKAGE:
+            return None
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+    def get_source_stamp(self) -> bytes:
+        return package_stamp()
+
+
+def _stamp_the_package() -> None:
+    """Put :class:`_PackageStamped` versions of numba's file-backed locators first, in numba's order."""
+    implementation = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # older numba: private
+    locators = implementation._locator_classes
+    file_backed = [c for c in locators if issubclass(c, caching._SourceFileBackedLocatorMixin)]
+    for position, locator in enumerate(file_backed):
+        locators.insert(position, type(f"Package{locator.__name__}", (_PackageStamped, locator), {}))
+
+
+_stamp_the_package()
 
 
 def njit(**options: Any) -> Callable[[F], F]:

@@ -1,5 +1,6 @@
 """The numba helpers: the kernel imports and runs from a read-only install with no writable home
-(numba's cache); a borrowed view is the array it is taken of, compiled and with the JIT disabled."""
+(numba's cache); an edit of any module compiles the package's cached functions again; a borrowed
+view is the array it is taken of, compiled and with the JIT disabled."""
 
 from __future__ import annotations
 
@@ -77,6 +78,48 @@ def test_no_writable_cache_folder_compiles_without_cache_and_warns_once(tmp_path
     finally:
         for path in [site / "mecanum_gym", *(site / "mecanum_gym").iterdir()]:
             path.chmod(0o755)
+
+
+INNER = """
+from mecanum_gym.jit import njit
+
+
+@njit(inline="always")
+def inner() -> float:
+    return {value}
+"""
+OUTER = """
+from mecanum_gym.jit import njit
+from mecanum_gym.probe_inner import inner
+
+
+@njit()
+def outer() -> float:
+    return inner()
+"""
+
+
+def test_an_edit_in_one_module_compiles_the_cached_functions_of_the_others_again(tmp_path: Path) -> None:
+    """numba alone would keep ``outer``'s compiled code, which inlined the old ``inner``."""
+    package = tmp_path / "site" / "mecanum_gym"
+    shutil.copytree(PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
+    (package / "probe_outer.py").write_text(OUTER)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["PYTHONPATH"] = str(package.parent)
+    outputs, cached = [], []
+    for value in (1.0, 2.0, 2.0):
+        (package / "probe_inner.py").write_text(INNER.format(value=value))
+        result = subprocess.run(
+            [sys.executable, "-c", "from mecanum_gym.probe_outer import outer; print(outer())"],
+            env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        outputs.append(float(result.stdout))
+        files = (package / "__pycache__").glob("probe_outer.outer-*")
+        cached.append({path.name: path.stat().st_mtime_ns for path in files})
+    assert outputs == [1.0, 2.0, 2.0]
+    assert cached[0] and cached[1] != cached[0]  # cached, then compiled again after the edit
+    assert cached[2] == cached[1]  # and taken from the cache when nothing changed
 
 
 @numba.njit
