@@ -1,9 +1,9 @@
 # smc tuned on paper_s2r by mecanum-tune (40 trials);
 # validation metrics of the default and of these options: smc_paper_s2r.json
-Lambda: 6.632084443438725
-boundary_layer: 0.5105860988586568
-lambda1: 16.92617831184431
-lambda2: 1.1081758465234561
-outer_ki: 18.337260094862483
-outer_kp: 3.0044323971815152
+Lambda: 13.923425005346868
+boundary_layer: 0.1197823559085228
+lambda1: 8.075712674971411
+lambda2: 2.7663542018168137
+outer_ki: 13.609970515029532
+outer_kp: 1.919632252099706
 switching: sat
