@@ -205,6 +205,11 @@ def test_a_finished_sweep_is_scored_again_without_training(
     assert "other configs or seeds" in capsys.readouterr().err
     assert sweep_main(["--config", str(path), "--out", str(tmp_path / "none"), "--rescore"]) == 2
     assert "no finished sweep" in capsys.readouterr().err
+    # a finished trial whose directory is gone, too
+    (gone,) = (out / "tune").glob("residual_ppo_s1_*/params.json")
+    gone.unlink()
+    assert sweep_main(["--config", str(path), "--out", str(out), "--rescore"]) == 2
+    assert "no trial of residual_ppo seed 1" in capsys.readouterr().err
 
 
 def _finished_trials(out: Path) -> list[Path]:

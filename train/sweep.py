@@ -364,7 +364,8 @@ def rescore_sweep(sweep: SweepConfig, out: str | Path) -> list[RunComparison]:
     finished sweep is scored after a change of the env or on other test seeds. The scores the
     trials reported to Tune stay in ``OUT/tune``.
 
-    :raises ValueError: no finished sweep in ``out``, or one of other configs or seeds.
+    :raises ValueError: no finished sweep in ``out``, one of other configs or seeds, or a finished
+        trial whose directory is gone.
     """
     out = Path(out).resolve()
     if not (out / "summary.json").is_file():
@@ -382,7 +383,10 @@ def rescore_sweep(sweep: SweepConfig, out: str | Path) -> list[RunComparison]:
     for trial in written:
         kept = {key: trial[key] for key in ("config", "seed", "status", "error")}
         if trial["status"] == "done":
-            kept.update(score_run(runs[trial["config"], trial["seed"]], sweep.test))
+            run = runs.get((trial["config"], trial["seed"]))
+            if run is None:
+                raise ValueError(f"no trial of {trial['config']} seed {trial['seed']} in {out / 'tune'}")
+            kept.update(score_run(run, sweep.test))
         trials.append(kept)
     return _write_results(sweep, out, trials)
 
