@@ -1,20 +1,46 @@
-"""Rollouts of every preset reproduce, bit for bit, recorded traces.
+"""Rollouts of every preset reproduce recorded traces, to within what rounding can do.
 
-The traces in ``tests/data/reference_traces.npz`` of the rigid presets were first recorded with
-the kernel of 16-20 positional arguments, before the plant became an encoded row; the env with no
-real-robot effect configured must still give exactly those numbers. Those of the presets with
-real-robot effects or slip (:data:`EFFECT_PRESETS`) were recorded with the kernel that produced the
-README's tables for them, so that a change meant to be a speed-up alone is shown to be one; those
-with dry friction on the paper's model (``paper_s2r``, ``randomized_s2r``) again when the dry
-friction's step became the exact minimiser of its problem (it moved their poses by at most 1.3e-9
-m; the other presets' traces stayed as they were, bit for bit).
-``python tests/test_reference_traces.py`` records them all again (only ever from a commit whose
-rollouts are known to be right).
+``tests/data/reference_traces.npz`` holds, for every preset and two seeds, a strided episode of
+the single env and a short run of the vector env across terminations and autoresets, under a
+frozen tracking law (:func:`tracking_law`).
+
+**What rounding can do.** Another CPU, another libm or another compilation target (numba compiles
+for the host: FMA, AVX-512) rounds some operations differently, by an ulp. The recording measures
+what such differences grow to: it replays each case :data:`ENSEMBLE` times with every action
+multiplied by ``1 + ROUNDING * n``, ``n`` standard normal, fresh at every step, and keeps, per
+quantity and record, the largest deviation from the unperturbed run (its *spread*). A run on
+another machine must then agree with the recording to within :data:`SAFETY` times the spread so
+far (its running maximum), plus two ulps of the value (float32 entries of the observation flip
+their last bit when a float64 difference crosses a rounding boundary). Booleans and counts agree
+exactly.
+
+**Horizon.** Where a trace is sensitive beyond linear growth (a wheel of the dry-friction model
+stopping one step earlier, an encoder count flipping), the spread leaves the linear regime, and a
+bound loose enough for what follows would also accept a change of physics. The comparison
+therefore stops at the first record where some quantity's spread exceeds :data:`LINEAR_LIMIT`
+times its scale; before it, the bounds stay tight. ``test_the_horizon_covers_...`` holds every
+case to a minimum horizon, so that no trace is compared over nothing.
+
+**Sensitivity.** The frozen law reads the float64 state from ``info``, not the float32
+observation: fed back, a float32 entry whose last bit flips moves the action by about 1e-7
+relative, as much as a 1e-8 relative change of the mass does, and no bound could tell the two
+apart. ``test_a_1e_8_change_of_the_mass_is_caught`` shows that such a change fails every case,
+and ``test_another_rounding_of_the_same_physics_passes`` that a rollout under an independent
+rounding perturbation passes them.
+
+**Same machine, bit for bit.** ``MECANUM_EXACT_TRACES=1 pytest tests/test_reference_traces.py``
+compares every array bit for bit instead: it holds on the machine that recorded the traces (the
+file keeps its CPU and flags under ``meta/``). ``python tests/test_reference_traces.py`` records
+them all again, spreads included (only ever from a commit whose rollouts are known to be right).
 """
 
 from __future__ import annotations
 
+import os
+import platform
 import sys
+from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +50,9 @@ from numpy.typing import NDArray
 
 import mecanum_gym
 from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.observation import decode
 from mecanum_gym.robot import inverse_kinematics_matrix
+from mecanum_gym.scenarios import PRESETS
+from mecanum_gym.trajectories import evaluate_row
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
 
 TRACES = Path(__file__).parent / "data" / "reference_traces.npz"
@@ -54,33 +81,58 @@ VECTOR_SCENARIOS: dict[str, Any] = {
     "randomized_s2r": "randomized_s2r",
     "randomized_s2r_slip": "randomized_s2r_slip",
 }
-#: The presets of the recordings (those added since have their own tests).
-RECORDED_PRESETS = (
-    "figure_eight",
-    "heavy_payload",
-    "high_friction",
-    "nominal",
-    "paper",
-    "randomized",
-    "square",
-)
-#: The presets with real-robot effects or slip.
-EFFECT_PRESETS = ("paper_s2r", "randomized_s2r", "randomized_s2r_slip", "slippery")
-CASES = [(name, seed) for name in RECORDED_PRESETS + EFFECT_PRESETS for seed in SEEDS]
+VECTOR_STEPS = 70
+CASES = [(name, seed) for name in sorted(PRESETS) for seed in SEEDS]
+PREFIXES = [f"{name}/{seed}" for name, seed in CASES] + [
+    f"vector/{name}" for name in sorted(VECTOR_SCENARIOS)
+]
+
+#: Relative size of the ensemble's rounding perturbation of each action: four float64 ulps.
+ROUNDING = 4 * 2.0**-53
+#: Perturbed replays per case at recording.
+ENSEMBLE = 4
+#: The bound is this many times the ensemble's spread so far.
+SAFETY = 1000.0
+#: A trace is compared while every quantity's spread stays below this fraction of its scale.
+LINEAR_LIMIT = 1e-9
+#: The fewest records of each single-env trace (of 35) and of the vector trace (of 70) compared.
+MIN_HORIZON = 10
+#: A relative change of the nominal mass that the comparison must catch.
+MASS_CHANGE = 1e-8
+
+EXACT = os.environ.get("MECANUM_EXACT_TRACES", "") == "1"
+
+Trace = dict[str, NDArray[Any]]
+#: ``jitter(action) -> action``: the ensemble's rounding perturbation, or none.
+Jitter = Callable[[NDArray[np.float64]], NDArray[np.float64]] | None
 
 
-def tracking_law(obs: NDArray[np.float32], k: int, torque_limit: float) -> NDArray[np.float64]:
-    """A frozen closed loop with a dither that reaches the torque limit now and then."""
-    d = decode(obs)
-    c, s = np.cos(d.heading), np.sin(d.heading)
-    world = d.ref_velocity + 2.0 * d.pose_error
+def rounding_jitter(seed: int) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """Multiply each action by ``1 + ROUNDING * n``, ``n`` standard normal, fresh at each call."""
+    rng = np.random.default_rng(seed)
+    return lambda action: action * (1.0 + ROUNDING * rng.standard_normal(action.shape))
+
+
+def tracking_law(
+    info: Mapping[str, NDArray[np.float64]], traj: NDArray[np.float64], k: int, torque_limit: float
+) -> NDArray[np.float64]:
+    """A frozen closed loop on the true float64 state, with a dither that reaches the torque
+    limit now and then; ``info`` and ``traj`` (the encoded trajectory rows) with a batch axis.
+    """
+    pose, reference = np.atleast_2d(info["pose"]), np.atleast_2d(info["reference"])
+    times = np.atleast_1d(info["time"])
+    ref_velocity = np.array([evaluate_row(row, [t])[1][0] for row, t in zip(traj, times, strict=True)])
+    error = reference - pose
+    error[:, 2] = np.arctan2(np.sin(error[:, 2]), np.cos(error[:, 2]))
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    world = ref_velocity + 2.0 * error
     body = np.stack([c * world[:, 0] + s * world[:, 1], -s * world[:, 0] + c * world[:, 1], world[:, 2]], 1)
     wheel_ref = body @ inverse_kinematics_matrix(mecanum_gym.RobotParams()).T
     dither = 0.6 * np.sin(0.37 * k + np.arange(4)) ** 9
-    return 5.0 * (wheel_ref - d.wheel_speeds) / torque_limit + dither
+    return 5.0 * (wheel_ref - np.atleast_2d(info["wheel_speeds"])) / torque_limit + dither
 
 
-def single_trace(scenario: str, seed: int, **kwargs: Any) -> dict[str, NDArray[Any]]:
+def single_trace(scenario: str, seed: int, jitter: Jitter = None, **kwargs: Any) -> Trace:
     """Strided obs, reward, flags and info of one episode of the single env under :func:`tracking_law`."""
     env = MecanumTrackEnv(scenario, **kwargs)
     obs, info = env.reset(seed=seed)
@@ -93,7 +145,8 @@ def single_trace(scenario: str, seed: int, **kwargs: Any) -> dict[str, NDArray[A
 
     keep(obs, 0.0, False, False, info)
     for k in range(STEPS):
-        obs, reward, terminated, truncated, info = env.step(tracking_law(obs[None], k, env.torque_limit)[0])
+        action = tracking_law(info, env.sim.batch.traj, k, env.torque_limit)[0]
+        obs, reward, terminated, truncated, info = env.step(action if jitter is None else jitter(action))
         if terminated or truncated or (k + 1) % STRIDE == 0:
             keep(obs, reward, terminated, truncated, info)
         if terminated or truncated:
@@ -101,26 +154,118 @@ def single_trace(scenario: str, seed: int, **kwargs: Any) -> dict[str, NDArray[A
     return {key: np.array(value) for key, value in rows.items()}
 
 
-def vector_trace() -> dict[str, NDArray[Any]]:
-    """Every step of vector envs crossing terminations and autoresets, with every disturbance kind."""
+def vector_trace(scenario: str, jitter: Jitter = None, **kwargs: Any) -> Trace:
+    """Every step of a vector env of 4 robots crossing terminations and autoresets."""
+    env = MecanumTrackVectorEnv(
+        4, VECTOR_SCENARIOS[scenario], duration=0.3, error_bound=0.3, physics_substeps=2, **kwargs
+    )
+    _, infos = env.reset(seed=40)
     out: dict[str, list[Any]] = {}
-    for scenario, spec in VECTOR_SCENARIOS.items():
-        env = MecanumTrackVectorEnv(4, spec, duration=0.3, error_bound=0.3, physics_substeps=2)
-        obs, _ = env.reset(seed=40)
-        for k in range(70):
-            obs, reward, terminated, truncated, infos = env.step(tracking_law(obs, k, env.torque_limit))
-            for key, value in (("obs", obs), ("reward", reward), ("terminated", terminated),
-                               ("truncated", truncated), *((k, infos[k]) for k in INFO_KEYS)):  # fmt: skip
-                out.setdefault(f"vector/{scenario}/{key}", []).append(np.asarray(value))
+    for k in range(VECTOR_STEPS):
+        action = tracking_law(infos, env.sim.batch.traj, k, env.torque_limit)
+        obs, reward, terminated, truncated, infos = env.step(action if jitter is None else jitter(action))
+        for key, value in (("obs", obs), ("reward", reward), ("terminated", terminated),
+                           ("truncated", truncated), *((k, infos[k]) for k in INFO_KEYS)):  # fmt: skip
+            out.setdefault(key, []).append(np.asarray(value))
     return {key: np.array(value) for key, value in out.items()}
 
 
-def all_traces() -> dict[str, NDArray[Any]]:
-    traces = vector_trace()
-    for name, seed in CASES:
-        for key, value in single_trace(name, seed).items():
-            traces[f"{name}/{seed}/{key}"] = value
-    return traces
+def spread(runs: list[Trace], reference: Trace) -> Trace:
+    """Per quantity and record, the largest deviation of ``runs`` from ``reference`` (float
+    quantities only; a perturbed run shorter than the reference ends the spread with infinity).
+    """
+    out: Trace = {}
+    for key, ref in reference.items():
+        if ref.dtype.kind != "f":
+            continue
+        ref = ref.astype(np.float64).reshape(len(ref), -1)
+        worst = np.zeros(len(ref))
+        for run in runs:
+            value = run[key].astype(np.float64).reshape(len(run[key]), -1)
+            n = min(len(value), len(ref))
+            worst[:n] = np.maximum(worst[:n], np.abs(value[:n] - ref[:n]).max(axis=1))
+            worst[n:] = np.inf
+        out[key] = worst
+    return out
+
+
+def horizon(expected: Trace, spreads: Trace) -> int:
+    """The records before the first whose spread, in some quantity, exceeds
+    :data:`LINEAR_LIMIT` times the quantity's scale (its largest magnitude in the trace).
+    """
+    length = len(expected["time"])
+    for key, worst in spreads.items():
+        scale = np.abs(expected[key].astype(np.float64)).max(initial=0.0)
+        beyond = np.flatnonzero(worst > LINEAR_LIMIT * max(scale, np.finfo(np.float64).tiny))
+        if beyond.size:
+            length = min(length, int(beyond[0]))
+    return length
+
+
+def mismatches(trace: Trace, expected: Trace, spreads: Trace, exact: bool = False) -> list[str]:
+    """What of ``trace`` disagrees with the recorded ``expected``, within its horizon (bit for bit
+    over all of it if ``exact``); empty if nothing does.
+    """
+    if set(trace) != set(expected):
+        return [f"keys {sorted(trace)} != {sorted(expected)}"]
+    n = len(expected["time"]) if exact else horizon(expected, spreads)
+    found = []
+    for key, ref in expected.items():
+        value = trace[key]
+        if value.dtype != ref.dtype or value.shape[1:] != ref.shape[1:] or len(value) < n:
+            found.append(f"{key}: {value.dtype}{value.shape} against {ref.dtype}{ref.shape}")
+            continue
+        if exact:
+            if value.shape != ref.shape or value.tobytes() != ref.tobytes():
+                found.append(f"{key}: not bit for bit")
+            continue
+        value, ref = value[:n], ref[:n]
+        if ref.dtype.kind != "f":
+            if not np.array_equal(value, ref):
+                found.append(f"{key}: first differs at record {np.flatnonzero(value != ref)[0]}")
+            continue
+        scale = np.abs(ref.astype(np.float64)).max(initial=0.0)
+        bound = SAFETY * np.maximum.accumulate(spreads[key][:n]) + 8 * np.finfo(np.float64).eps * scale
+        bound = bound.reshape((n,) + (1,) * (ref.ndim - 1)) + 2 * np.spacing(np.abs(ref)).astype(np.float64)
+        excess = np.abs(value.astype(np.float64) - ref.astype(np.float64)) - bound
+        if (excess > 0).any():
+            record = int(np.flatnonzero((excess > 0).reshape(n, -1).any(axis=1))[0])
+            worst = np.abs(value.astype(np.float64) - ref)[record].max()
+            found.append(f"{key}: record {record} off by {worst:.3g}, bound {bound[record].max():.3g}")
+    return found
+
+
+def recorded_case(data: Mapping[str, NDArray[Any]], prefix: str) -> tuple[Trace, Trace]:
+    """The recorded trace and spreads under ``prefix/``."""
+    trace = {key[len(prefix) + 1 :]: v for key, v in data.items() if key.startswith(f"{prefix}/")}
+    spreads = {key[len("spread/") :]: trace.pop(key) for key in list(trace) if key.startswith("spread/")}
+    return trace, spreads
+
+
+def record_case(run: Callable[..., Trace]) -> Trace:
+    """``run()``, and its spread under :data:`ENSEMBLE` rounding perturbations, as one flat dict."""
+    reference = run()
+    spreads = spread([run(jitter=rounding_jitter(member)) for member in range(ENSEMBLE)], reference)
+    return {**reference, **{f"spread/{key}": value for key, value in spreads.items()}}
+
+
+def nominal_mass_changed(scenario: str) -> dict[str, float]:
+    """The preset's nominal robot with its mass changed by :data:`MASS_CHANGE` relative."""
+    robot = PRESETS[scenario].robot
+    return {**robot.to_dict(), "mass": robot.mass * (1.0 + MASS_CHANGE)}
+
+
+def cpu() -> str:
+    """The CPU model and its vector extensions (Linux), or the platform's processor name."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            lines = dict(line.split(":", 1) for line in f.read().split("\n\n")[0].splitlines() if ":" in line)
+    except OSError:
+        return platform.processor() or platform.machine()
+    model = lines.get("model name\t", lines.get("model name", "?")).strip()
+    flags = set(lines.get("flags\t\t", lines.get("flags", "")).split())
+    vector = sorted(flag for flag in flags if flag.startswith(("avx", "fma", "sse4")))
+    return f"{model} ({platform.machine()}; {' '.join(vector)})"
 
 
 @pytest.fixture(scope="module")
@@ -129,28 +274,78 @@ def recorded() -> dict[str, NDArray[Any]]:
         return dict(data)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("scenario", "seed"), CASES)
 def test_single_env_reproduces_the_recorded_trace(recorded: dict, scenario: str, seed: int) -> None:
-    trace = single_trace(scenario, seed)
-    for key, value in trace.items():
-        expected = recorded[f"{scenario}/{seed}/{key}"]
-        assert value.dtype == expected.dtype, key
-        np.testing.assert_array_equal(value, expected, err_msg=f"{scenario} seed {seed}: {key}")
+    expected, spreads = recorded_case(recorded, f"{scenario}/{seed}")
+    found = mismatches(single_trace(scenario, seed), expected, spreads, exact=EXACT)
+    assert not found, f"{scenario} seed {seed} (recorded on {recorded['meta/cpu']}):\n" + "\n".join(found)
 
 
-def test_vector_env_reproduces_the_recorded_trace(recorded: dict) -> None:
-    trace = vector_trace()
-    assert set(trace) == {key for key in recorded if key.startswith("vector/")}
-    for key, value in trace.items():
-        assert value.dtype == recorded[key].dtype, key
-        np.testing.assert_array_equal(value, recorded[key], err_msg=key)
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", sorted(VECTOR_SCENARIOS))
+def test_vector_env_reproduces_the_recorded_trace(recorded: dict, scenario: str) -> None:
+    expected, spreads = recorded_case(recorded, f"vector/{scenario}")
+    found = mismatches(vector_trace(scenario), expected, spreads, exact=EXACT)
+    assert not found, f"vector {scenario} (recorded on {recorded['meta/cpu']}):\n" + "\n".join(found)
+
+
+def test_the_horizon_covers_every_trace_of_a_smooth_plant(recorded: dict) -> None:
+    """Plants without dry friction or encoders are compared over the whole trace, the others over
+    at least MIN_HORIZON records.
+    """
+    for prefix in PREFIXES:
+        expected, spreads = recorded_case(recorded, prefix)
+        reach, length = horizon(expected, spreads), len(expected["time"])
+        preset = PRESETS[prefix.split("/")[0]] if not prefix.startswith("vector/") else None
+        smooth = (
+            preset is not None and not preset.actuator.coulomb_friction and not preset.sensors.encoder_counts
+        )
+        assert reach == length if smooth else reach >= MIN_HORIZON, f"{prefix}: {reach} of {length} records"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("scenario", "seed"), CASES)
+def test_a_1e_8_change_of_the_mass_is_caught(recorded: dict, scenario: str, seed: int) -> None:
+    expected, spreads = recorded_case(recorded, f"{scenario}/{seed}")
+    trace = single_trace(scenario, seed, robot=nominal_mass_changed(scenario))
+    assert mismatches(trace, expected, spreads), f"{scenario} seed {seed}: a mass change of 1e-8 passed"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", sorted(VECTOR_SCENARIOS))
+def test_a_1e_8_change_of_the_mass_is_caught_in_the_vector_env(recorded: dict, scenario: str) -> None:
+    expected, spreads = recorded_case(recorded, f"vector/{scenario}")
+    base = VECTOR_SCENARIOS[scenario]
+    robot = nominal_mass_changed(base if isinstance(base, str) else base["base"])
+    assert mismatches(vector_trace(scenario, robot=robot), expected, spreads), scenario
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("scenario", "seed"), CASES)
+def test_another_rounding_of_the_same_physics_passes(recorded: dict, scenario: str, seed: int) -> None:
+    """A rollout under a rounding perturbation the recording did not draw: what another CPU does."""
+    expected, spreads = recorded_case(recorded, f"{scenario}/{seed}")
+    found = mismatches(
+        single_trace(scenario, seed, jitter=rounding_jitter(ENSEMBLE + seed)), expected, spreads
+    )
+    assert not found, f"{scenario} seed {seed}:\n" + "\n".join(found)
+
+
+def test_the_exact_mode_refuses_a_one_ulp_change(recorded: dict) -> None:
+    expected, spreads = recorded_case(recorded, "paper/3")
+    nudged = {**expected, "pose": np.nextafter(expected["pose"], np.inf)}
+    assert mismatches(nudged, expected, spreads, exact=True) == ["pose: not bit for bit"]
+    assert mismatches(nudged, expected, spreads) == []
 
 
 if __name__ == "__main__":
-    traces = all_traces()
+    traces: dict[str, Any] = {"meta/cpu": np.array(cpu())}
+    for name in sorted(VECTOR_SCENARIOS):
+        traces |= {f"vector/{name}/{k}": v for k, v in record_case(partial(vector_trace, name)).items()}
+    for name, seed in CASES:
+        traces |= {f"{name}/{seed}/{k}": v for k, v in record_case(partial(single_trace, name, seed)).items()}
     np.savez_compressed(TRACES, **traces)
-    lengths = {name: len(traces[f"{name}/{SEEDS[0]}/time"]) for name in RECORDED_PRESETS + EFFECT_PRESETS}
-    print(
-        f"wrote {TRACES} ({TRACES.stat().st_size / 1e3:.0f} kB); records per trace: {lengths}",
-        file=sys.stderr,
-    )
+    reaches = {prefix: horizon(*recorded_case(traces, prefix)) for prefix in PREFIXES}
+    print(f"wrote {TRACES} ({TRACES.stat().st_size / 1e3:.0f} kB) on {traces['meta/cpu']}", file=sys.stderr)
+    print(f"records compared per trace: {reaches}", file=sys.stderr)
