@@ -38,6 +38,7 @@ from benchmarks import (
     traction,
 )
 from benchmarks.timing import Report
+from mecanum_gym.jit import host_cpu
 
 
 @dataclass(frozen=True)
@@ -128,10 +129,8 @@ TARGETS = (
 
 def header() -> None:
     """The machine and the versions that ran."""
-    with open("/proc/cpuinfo") as f:  # Linux; the benchmarks read ru_maxrss the Linux way too
-        cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "?")
     print("# MecanumTrack benchmarks")
-    print(f"  machine: {os.cpu_count()} CPUs ({len(os.sched_getaffinity(0))} usable), {cpu}")
+    print(f"  machine: {os.cpu_count()} CPUs ({len(os.sched_getaffinity(0))} usable), {host_cpu()}")
     versions = f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}"
     print(
         f"  {versions}, gymnasium {gymnasium.__version__}, SB3 {sb3.__version__}, torch {torch.__version__}"
@@ -191,7 +190,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
     header()
-    report = Report()
+    report = Report(machine=host_cpu())
     for name in args.only:
         with report.section(titles[name]):
             sections[name](report, settings)

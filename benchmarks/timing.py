@@ -153,9 +153,11 @@ def timed(run: Callable[[], Any]) -> float:
 class Report:
     """Figures printed as they come, and the targets checked at the end.
 
+    :param machine: the CPU the figures come from, printed with each section's title and each target.
     :param checks: ``(target, measured, met)`` of every target measured so far.
     """
 
+    machine: str = ""
     checks: list[tuple[str, str, bool]] = field(default_factory=list)
 
     @contextmanager
@@ -165,7 +167,7 @@ class Report:
         A single-threaded loop that got less CPU time than wall time shared the cores with other
         work, and its rates are low by about that share.
         """
-        print(f"\n## {title}", flush=True)
+        print(f"\n## {title}" + (f" [{self.machine}]" if self.machine else ""), flush=True)
         wall, own, children = time.perf_counter(), time.process_time(), _children_cpu_seconds()
         yield
         self.line(
@@ -181,12 +183,15 @@ class Report:
     def check(self, target: str, measured: str, met: bool) -> None:
         """Record (and print) whether a target is met."""
         self.checks.append((target, measured, met))
-        self.line(f"target: {target}", f"{'MET' if met else 'MISSED'} ({measured})")
+        self.line(f"target: {target}", f"{'MET' if met else 'MISSED'} ({measured}{self._on()})")
+
+    def _on(self) -> str:
+        return f" on {self.machine}" if self.machine else ""
 
     def summary(self, pending: Sequence[str]) -> None:
         """Print every target checked, and those not measured in this run."""
         print("\n## Targets", flush=True)
         for target, measured, met in self.checks:
-            self.line(target, f"{'MET   ' if met else 'MISSED'} {measured}")
+            self.line(target, f"{'MET   ' if met else 'MISSED'} {measured}{self._on()}")
         for target in pending:
             self.line(target, "not measured in this run")

@@ -26,18 +26,20 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import platform
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+import llvmlite.binding
 import numba
 import numpy as np
 from numba.core import caching, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["borrowed", "compiled", "njit", "package_stamp"]
+__all__ = ["borrowed", "compiled", "host_cpu", "njit", "package_stamp"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -52,6 +54,34 @@ def _digest(files: tuple[tuple[str, int, int], ...]) -> bytes:
     for name, _, _ in files:
         digest.update(name.encode() + b"\0" + (_PACKAGE / name).read_bytes())
     return digest.digest()
+
+
+#: The prefixes of the CPU features :func:`host_cpu` names: the vector extensions.
+_VECTOR_FEATURES = ("avx", "fma", "sse4", "neon", "sve", "asimd")
+
+
+@functools.cache
+def host_cpu() -> str:
+    """The CPU that runs and compiles the kernel: its model, numba's target and the vector extensions.
+
+    For example ``"AMD EPYC (znver3: avx avx2 fma sse4.1 sse4.2 sse4a)"``. The target and features
+    are those numba compiles for (``NUMBA_CPU_NAME`` and ``NUMBA_CPU_FEATURES`` when set, else the
+    host's); the model is ``/proc/cpuinfo``'s on Linux, ``platform.processor()`` elsewhere.
+    """
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            names = [line.split(":", 1)[1].strip() for line in f if line.startswith(("model name", "Model"))]
+        model = names[0] if names else model
+    except OSError:
+        pass
+    target = numba.config.CPU_NAME or llvmlite.binding.get_host_cpu_name()
+    if numba.config.CPU_FEATURES:
+        features = [f[1:] for f in numba.config.CPU_FEATURES.split(",") if f.startswith("+")]
+    else:
+        features = [name for name, on in llvmlite.binding.get_host_cpu_features().items() if on]
+    vector = sorted(name for name in features if name.startswith(_VECTOR_FEATURES))
+    return f"{model} ({target}: {' '.join(vector) or 'no vector extensions'})"
 
 
 def package_stamp() -> bytes:

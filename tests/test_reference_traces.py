@@ -37,7 +37,6 @@ them all again, spreads included (only ever from a commit whose rollouts are kno
 from __future__ import annotations
 
 import os
-import platform
 import sys
 from collections.abc import Callable, Mapping
 from functools import partial
@@ -50,6 +49,7 @@ from numpy.typing import NDArray
 
 import mecanum_gym
 from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.jit import host_cpu
 from mecanum_gym.robot import inverse_kinematics_matrix
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.trajectories import evaluate_row
@@ -255,19 +255,6 @@ def nominal_mass_changed(scenario: str) -> dict[str, float]:
     return {**robot.to_dict(), "mass": robot.mass * (1.0 + MASS_CHANGE)}
 
 
-def cpu() -> str:
-    """The CPU model and its vector extensions (Linux), or the platform's processor name."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            lines = dict(line.split(":", 1) for line in f.read().split("\n\n")[0].splitlines() if ":" in line)
-    except OSError:
-        return platform.processor() or platform.machine()
-    model = lines.get("model name\t", lines.get("model name", "?")).strip()
-    flags = set(lines.get("flags\t\t", lines.get("flags", "")).split())
-    vector = sorted(flag for flag in flags if flag.startswith(("avx", "fma", "sse4")))
-    return f"{model} ({platform.machine()}; {' '.join(vector)})"
-
-
 @pytest.fixture(scope="module")
 def recorded() -> dict[str, NDArray[Any]]:
     with np.load(TRACES) as data:
@@ -340,7 +327,7 @@ def test_the_exact_mode_refuses_a_one_ulp_change(recorded: dict) -> None:
 
 
 if __name__ == "__main__":
-    traces: dict[str, Any] = {"meta/cpu": np.array(cpu())}
+    traces: dict[str, Any] = {"meta/cpu": np.array(host_cpu())}
     for name in sorted(VECTOR_SCENARIOS):
         traces |= {f"vector/{name}/{k}": v for k, v in record_case(partial(vector_trace, name)).items()}
     for name, seed in CASES:
