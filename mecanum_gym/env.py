@@ -30,25 +30,9 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     the pose follows ``pdot = Rot(phi) F qdot``. It is integrated with RK4 under a zero-order hold
     on the torque (``physics_substeps`` steps per control period).
 
-    Real-robot effects are scenario data too (``actuator`` and ``sensors``; all off by default,
-    the rigid plant above bit for bit; each number fixed or ``[low, high]`` drawn at each reset):
-
-    - ``actuator.delay`` (s, whole control periods): the command reaches the motor this much
-      later; before the first one arrives the motor gets zero torque.
-    - ``actuator.time_constant`` (s): the motor torque lags the command, ``tau du/dt = u_c - u``,
-      integrated with the plant by the same RK4 steps.
-    - ``actuator.no_load_speed`` (rad/s): the torque in the direction of rotation is at most
-      ``torque_limit * (1 - |qdot| / no_load_speed)`` (none beyond it); braking torque stays.
-    - ``actuator.coulomb_friction`` (N m): ``-F_c sign(qdot)`` on each turning wheel; a wheel at
-      rest stays at rest while the torques on it stay below ``F_c`` (an implicit stick-slip step:
-      no creep, no chatter, no reversal).
-    - ``sensors.latency`` (s, whole control periods): the measured pose and wheel speeds are this
-      old; the reference entries are current.
-    - ``sensors.encoder_counts`` (per revolution): the measured wheel speed is the counted angle
-      change over the control period divided by the period, a multiple of
-      ``2 pi / (counts * control_period)``.
-
-    The presets ``randomized_s2r`` and ``paper_s2r`` have them on (see ``mecanum_gym.scenarios``).
+    Real-robot effects (actuation delay and lag, the motor's torque-speed line, dry friction,
+    sensor latency, encoder quantization) are scenario data too (``actuator`` and ``sensors``), all
+    off by default; the docs' page "Real-robot effects" has their equations.
 
     ## Action Space
 
@@ -58,31 +42,15 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
 
     ## Observation Space
 
-    ``Box((15,), float32)``; errors are reference minus measured, world frame.
-
-    | Num | Observation                           | Min          | Max         | Unit    |
-    |-----|---------------------------------------|--------------|-------------|---------|
-    | 0   | x error ``x_d - x``                   | -error_bound | error_bound | m       |
-    | 1   | y error ``y_d - y``                   | -error_bound | error_bound | m       |
-    | 2   | heading error, wrapped                | -pi          | pi          | rad     |
-    | 3   | cos of the measured heading           | -1           | 1           |         |
-    | 4   | sin of the measured heading           | -1           | 1           |         |
-    | 5   | reference velocity x                  | -f32max      | f32max      | m/s     |
-    | 6   | reference velocity y                  | -f32max      | f32max      | m/s     |
-    | 7   | reference heading rate                | -f32max      | f32max      | rad/s   |
-    | 8   | reference acceleration x              | -f32max      | f32max      | m/s^2   |
-    | 9   | reference acceleration y              | -f32max      | f32max      | m/s^2   |
-    | 10  | reference heading acceleration        | -f32max      | f32max      | rad/s^2 |
-    | 11  | wheel speed 1 times 0.05              | -f32max      | f32max      | rad/s   |
-    | 12  | wheel speed 2 times 0.05              | -f32max      | f32max      | rad/s   |
-    | 13  | wheel speed 3 times 0.05              | -f32max      | f32max      | rad/s   |
-    | 14  | wheel speed 4 times 0.05              | -f32max      | f32max      | rad/s   |
-
-    ``f32max`` is the largest float32: a finite bound, so that every entry, clipped to its bounds,
-    is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the bound
-    ``inf`` instead). The reference entries are those at the time of the observation;
-    sensor noise, if the scenario has any, is on the measured pose and wheel speeds.
-    ``mecanum_gym.observation.decode`` returns the entries in physical units.
+    ``Box((15,), float32)``; errors are reference minus measured, world frame: the pose error
+    (x, y, heading), cos and sin of the measured heading, the reference velocity and acceleration
+    (feed-forward) and the measured wheel speeds times 0.05. ``mecanum_gym.observation`` has the
+    table of the entries (``OBSERVATION_ENTRIES``) and their bounds (``observation_space``); the
+    docs' page "The environment" shows it. ``f32max``, the bound of the unbounded entries, is the
+    largest float32, so that every entry, clipped to its bounds, is a finite float32. The
+    reference entries are those at the time of the observation; sensor noise, if the scenario has
+    any, is on the measured pose and wheel speeds. ``mecanum_gym.observation.decode`` returns the
+    entries in physical units.
 
     ## Rewards
 
@@ -118,13 +86,11 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
 
     ## Info
 
-    At reset and every step, physical units, float64 (the table ``mecanum_gym.info.INFO_FIELDS``):
-    ``time`` (s), ``pose`` (x, y, phi), ``reference`` (x_d, y_d, phi_d), ``wheel_speeds``
-    (rad/s), ``torque_command`` (commanded at the last step, after saturation, N m), ``torque``
-    (the motor torque at the wheels, after delay, lag and torque-speed line, its mean over the last
-    step, N m; the command itself without those effects), ``disturbance`` (its mean over the last
-    step, N m), ``windowed_disturbance`` (the same of the deterministic terms, white noise left
-    out), ``saturated`` (some wheel's command was at the limit, ``|a| >= 1``).
+    At reset and every step, physical units, float64: the true pose and the reference, wheel speeds,
+    the commanded torque (after saturation) and the torque at the wheels, the disturbance, and the
+    body's velocity, slip and traction forces. ``mecanum_gym.info.INFO_FIELDS`` is the table of
+    its keys (the docs' page "The environment" shows it); ``termination_reason`` is added when an
+    episode terminates.
 
     ## Arguments
 

@@ -3,25 +3,9 @@
 The observation is float32, 15 entries, everything a tracking controller needs and nothing of the
 simulator's private state. Errors are "reference minus measured", in the world frame.
 
-===  ==============  ==========================================  ======  =====================
-idx  name            meaning                                     unit    bounds
-===  ==============  ==========================================  ======  =====================
-0    ``err_x``       ``x_d - x``                                 m       ``+-error_bound``
-1    ``err_y``       ``y_d - y``                                 m       ``+-error_bound``
-2    ``err_phi``     ``phi_d - phi`` wrapped to ``[-pi, pi)``    rad     ``+-pi``
-3    ``cos_phi``     cosine of the measured heading              1       ``[-1, 1]``
-4    ``sin_phi``     sine of the measured heading                1       ``[-1, 1]``
-5    ``ref_vx``      reference world velocity, x                 m/s     f32max
-6    ``ref_vy``      reference world velocity, y                 m/s     f32max
-7    ``ref_w``       reference heading rate                      rad/s   f32max
-8    ``ref_ax``      reference world acceleration, x             m/s^2   f32max
-9    ``ref_ay``      reference world acceleration, y             m/s^2   f32max
-10   ``ref_alpha``   reference heading acceleration              rad/s^2 f32max
-11   ``wheel_1``     measured wheel speed 1 times ``0.05``       rad/s   f32max
-12   ``wheel_2``     measured wheel speed 2 times ``0.05``       rad/s   f32max
-13   ``wheel_3``     measured wheel speed 3 times ``0.05``       rad/s   f32max
-14   ``wheel_4``     measured wheel speed 4 times ``0.05``       rad/s   f32max
-===  ==============  ==========================================  ======  =====================
+:data:`OBSERVATION_ENTRIES` names each entry with its meaning and unit, in order;
+:func:`observation_space` gives the bounds: ``+-error_bound`` on the position errors, ``+-pi`` on
+the heading error, ``[-1, 1]`` on its cosine and sine, ``+-f32max`` on the rest.
 
 ``f32max`` is the largest float32: a finite bound, so that every entry, which the kernel clips to
 its bounds, is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the
@@ -41,19 +25,48 @@ from numpy.typing import NDArray
 
 __all__ = [
     "FLOAT32_MAX",
+    "OBSERVATION_ENTRIES",
     "OBSERVATION_NAMES",
     "OBS_SIZE",
     "WHEEL_SPEED_SCALE",
     "DecodedObservation",
+    "ObservationEntry",
     "decode",
     "observation_space",
 ]
 
-OBSERVATION_NAMES: tuple[str, ...] = (
-    "err_x", "err_y", "err_phi", "cos_phi", "sin_phi",
-    "ref_vx", "ref_vy", "ref_w", "ref_ax", "ref_ay", "ref_alpha",
-    "wheel_1", "wheel_2", "wheel_3", "wheel_4",
-)  # fmt: skip
+@dataclass(frozen=True)
+class ObservationEntry:
+    """One entry of the observation.
+
+    :param meaning: one line.
+    :param unit: its unit (of the physical quantity, before any scaling).
+    """
+
+    meaning: str
+    unit: str
+
+
+OBSERVATION_ENTRIES: dict[str, ObservationEntry] = {
+    "err_x": ObservationEntry("``x_d - x``", "m"),
+    "err_y": ObservationEntry("``y_d - y``", "m"),
+    "err_phi": ObservationEntry("``phi_d - phi`` wrapped to ``[-pi, pi)``", "rad"),
+    "cos_phi": ObservationEntry("cosine of the measured heading", "1"),
+    "sin_phi": ObservationEntry("sine of the measured heading", "1"),
+    "ref_vx": ObservationEntry("reference world velocity, x", "m/s"),
+    "ref_vy": ObservationEntry("reference world velocity, y", "m/s"),
+    "ref_w": ObservationEntry("reference heading rate", "rad/s"),
+    "ref_ax": ObservationEntry("reference world acceleration, x", "m/s^2"),
+    "ref_ay": ObservationEntry("reference world acceleration, y", "m/s^2"),
+    "ref_alpha": ObservationEntry("reference heading acceleration", "rad/s^2"),
+    "wheel_1": ObservationEntry("measured wheel speed 1 times ``0.05``", "rad/s"),
+    "wheel_2": ObservationEntry("measured wheel speed 2 times ``0.05``", "rad/s"),
+    "wheel_3": ObservationEntry("measured wheel speed 3 times ``0.05``", "rad/s"),
+    "wheel_4": ObservationEntry("measured wheel speed 4 times ``0.05``", "rad/s"),
+}
+"""Every entry of the observation, in order: its meaning and unit."""
+
+OBSERVATION_NAMES: tuple[str, ...] = tuple(OBSERVATION_ENTRIES)
 OBS_SIZE = len(OBSERVATION_NAMES)
 WHEEL_SPEED_SCALE = 0.05
 
@@ -63,7 +76,7 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def observation_space(error_bound: float) -> spaces.Box:
-    """The float32 Box of the table above."""
+    """The float32 Box of the observation (bounds in the module docstring)."""
     high = np.full(OBS_SIZE, FLOAT32_MAX, dtype=np.float32)
     high[0:2] = error_bound
     high[2] = math.pi

@@ -4,6 +4,7 @@ import inspect
 import pickle
 import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -155,10 +156,18 @@ def doc_table(doc: str, header: str) -> list[list[str]]:
 
 
 def test_documented_observation_table_matches_the_space() -> None:
+    """The docs' observation table (generated from OBSERVATION_ENTRIES) against the space."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docs_hooks", Path(__file__).parents[1] / "docs" / "hooks.py")
+    assert spec is not None and spec.loader is not None
+    hooks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    lines = hooks.observation_table().splitlines()
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in lines[2:]]
     env = MecanumTrackEnv(error_bound=2.5)
-    rows = doc_table(MecanumTrackEnv.__doc__, "Observation Space")
     assert [int(r[0]) for r in rows] == list(range(env.observation_space.shape[0]))
-    assert len(rows) == len(OBSERVATION_NAMES)
+    assert [r[1].strip("`") for r in rows] == list(OBSERVATION_NAMES)
     values = {
         "-error_bound": -2.5,
         "error_bound": 2.5,
@@ -168,8 +177,8 @@ def test_documented_observation_table_matches_the_space() -> None:
         "f32max": 3.4028235e38,
     }
     for row, low, high in zip(rows, env.observation_space.low, env.observation_space.high, strict=True):
-        assert float(values.get(row[2], row[2])) == pytest.approx(low, rel=1e-6), row
-        assert float(values.get(row[3], row[3])) == pytest.approx(high, rel=1e-6), row
+        assert float(values.get(row[4], row[4])) == pytest.approx(low, rel=1e-6), row
+        assert float(values.get(row[5], row[5])) == pytest.approx(high, rel=1e-6), row
     assert env.observation_space.dtype == np.float32 and env.action_space.dtype == np.float32
     np.testing.assert_array_equal(env.action_space.low, -1.0)
     np.testing.assert_array_equal(env.action_space.high, 1.0)

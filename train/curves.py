@@ -92,11 +92,17 @@ def plot_learning_curves(runs: Sequence[str | Path], out: str | Path) -> Path:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    """The command line."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m train.curves``."""
     parser = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="run directories of mecanum-train")
     parser.add_argument("--out", default="results/learning_curves.png", help="PNG file to write")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     print(f"wrote {plot_learning_curves(args.runs, args.out)}")
     return 0

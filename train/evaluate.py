@@ -61,8 +61,8 @@ def parse_seeds(specs: Sequence[str]) -> list[int]:
     return list(check_seeds(seeds))
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-eval``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-eval``."""
     parser = argparse.ArgumentParser(
         prog="mecanum-eval", description="Score policies on MecanumTrack-v0 scenarios and seeds."
     )
@@ -80,6 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("results/eval"), help="output directory")
     add_env_options(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-eval``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         seeds = parse_seeds(args.seeds)

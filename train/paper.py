@@ -427,8 +427,8 @@ def run_robustness(
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-paper``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-paper``."""
     parser = argparse.ArgumentParser(
         prog="mecanum-paper",
         description="The paper's experiment with PID, SMC and NNASMC (figures 2-6, metrics), "
@@ -450,6 +450,12 @@ def main(argv: list[str] | None = None) -> int:
         "the scenarios (default: " + " ".join(ROBUSTNESS_SEEDS) + ")",
     )
     add_env_options(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-paper``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     env_kwargs = env_arguments(args.control_period, args.duration)
     settings: dict[str, Any] = {"env_kwargs": env_kwargs, "settle_time": args.settle_time}

@@ -76,8 +76,8 @@ def plot_scenario(scenario: str, points: dict[str, tuple[float, float]], path: P
     plt.close(figure)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-pareto``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-pareto``."""
     parser = argparse.ArgumentParser(prog="mecanum-pareto", description="Energy against settled RMSE.")
     parser.add_argument("--scenario", nargs="+", required=True, help="scenario presets")
     parser.add_argument(
@@ -92,6 +92,12 @@ def main(argv: list[str] | None = None) -> int:
         help="outer-loop gains of the front",
     )
     parser.add_argument("--out", type=Path, default=Path("results/pareto"), help="output directory")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-pareto``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         unknown = [name for name in args.scenario if name not in PRESETS]

@@ -67,12 +67,18 @@ def slipping_start(
     return np.array(times), np.array(rim), np.array(ground)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Write the two figures into ``--out``."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m train.slip``."""
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m train.slip", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--out", default="runs/slip", help="output directory")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the two figures into ``--out``."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

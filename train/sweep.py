@@ -454,8 +454,8 @@ def check_output(out: str | Path, resume: bool) -> None:
         raise ValueError(f"{out} already holds a sweep; pass --resume or another --out")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-sweep``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-sweep``."""
     parser = argparse.ArgumentParser(
         prog="mecanum-sweep", description="A grid of training configs x seeds on Ray Tune."
     )
@@ -471,6 +471,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="score the models of the finished sweep in --out again on the test seeds (no training)",
     )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-sweep``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         sweep = load_sweep(args.config)

@@ -508,8 +508,8 @@ def _learn(
     return model
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-train``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-train``."""
     parser = argparse.ArgumentParser(prog="mecanum-train", description=__doc__.split("\n")[0])
     parser.add_argument("--config", required=True, help="YAML config, e.g. train/configs/residual_sac.yaml")
     parser.add_argument("--timesteps", type=int, help="total env steps (replaces the config's)")
@@ -517,6 +517,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", help="output directory (default runs/<name>_s<seed>)")
     parser.add_argument("--resume", help="checkpoint zip to continue from (its step count continues)")
     parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-train``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         config = load_config(args.config).with_overrides(timesteps=args.timesteps, seed=args.seed)

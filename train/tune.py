@@ -379,10 +379,8 @@ def _write_trials(path: Path, rows: list[dict[str, Any]], options: list[str]) ->
         writer.writerows(rows)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-tune``; 0 on success, 2 on bad input (the message on stderr)."""
-    from train.evaluate import parse_seeds
-
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-tune``."""
     parser = argparse.ArgumentParser(prog="mecanum-tune", description=__doc__.split("\n")[0].strip('`r" '))
     parser.add_argument(
         "--controller", nargs="+", default=list(SEARCH_SPACES), help="controllers (default all)"
@@ -408,6 +406,14 @@ def main(argv: list[str] | None = None) -> int:
         "--resume", action="store_true", help="continue the studies in --study-dir (start those not there)"
     )
     parser.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-tune``; 0 on success, 2 on bad input (the message on stderr)."""
+    from train.evaluate import parse_seeds
+
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         seeds = parse_seeds(args.validation_seeds)

@@ -61,16 +61,22 @@ def report_table(results: Results, scenarios: list[str], controllers: list[str])
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print the table; 0 on success, 2 on bad input (the message on stderr)."""
-    from baselines import CONTROLLERS
-
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m train.tuning_report``."""
     parser = argparse.ArgumentParser(prog="python -m train.tuning_report", description=__doc__.split("\n")[0])
     parser.add_argument("--scenario", nargs="+", required=True, help="scenario presets")
     parser.add_argument(
         "--seeds", nargs="+", default=["10000-10099"], help="test seeds (default 10000-10099)"
     )
     parser.add_argument("--out", type=Path, default=Path("results/tuned"), help="output directory")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table; 0 on success, 2 on bad input (the message on stderr)."""
+    from baselines import CONTROLLERS
+
+    parser = build_parser()
     args = parser.parse_args(argv)
     controllers = list(CONTROLLERS)
     try:
