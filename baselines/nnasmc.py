@@ -28,8 +28,8 @@ which are not measured: they are estimated by a filtered difference of the measu
 ``acceleration_input=False`` (then ``z`` has 12 entries). Each group of four is divided by its
 entry of ``input_scale`` before the basis.
 
-Not given by the paper, and chosen here (the sweep and the reasons are in
-``baselines/README.md``):
+Not given by the paper, and chosen here (the sweep and the reasons are on
+the docs' page "Controllers: NNASMC"):
 
 - ``nodes = 9`` Gaussians with centres on the diagonal of the scaled input space,
   ``c_j = c_j (1, ..., 1)`` with ``c_j`` evenly spaced on ``[-center_range, center_range]``

@@ -19,8 +19,8 @@ Default gains: ``Kp = 4 1/s`` and ``Ki = 4 1/s^2`` on ``x``, ``y`` and ``phi``: 
 tracked exactly, the error would obey ``eddot + Kp edot + Ki e = 0``, a double pole at -2 1/s
 (critical damping, ``Ki = Kp^2 / 4``). They are shared by all three controllers, so that the
 comparison is of the inner loops alone. The integral term is there for offsets that the inner
-loops cannot see, such as a wheel radius off the nominal one. Why these values: the sweep in
-``baselines/README.md``.
+loops cannot see, such as a wheel radius off the nominal one. Why these values: the sweep on
+the docs' page "Controllers".
 
 The integral is a forward-Euler sum, updated after the torque is computed, and conditional in two
 ways. It holds on rows whose torque saturated at that step when the policy's anti-windup is on.

@@ -15,7 +15,7 @@ Default gains: ``Kp = 2.5 N m s/rad``, ``Ki = 35 N m/rad``, ``Kd = 0``, the same
 ``Kp`` is bounded by the fastest mode of the wheel dynamics, the wheels turning against each other
 without moving the body: the sampled loop needs ``Kp dt / Iw < 2``. ``Ki`` sets the damping of
 the body's translation, ``M s^2 + (D + Kp) s + Ki``. The reasons for these values and the sweep
-behind them are in ``baselines/README.md``.
+behind them are on the docs' page "Controllers: PID".
 
 The integral is a forward-Euler sum held on a saturated row with ``anti_windup`` (default on).
 """

@@ -155,7 +155,9 @@ def _default_of(field: Any) -> str:
         return f"`{field.default!r}`"
     if field.default_factory is not MISSING:
         value = field.default_factory()
-        return f"`{value.name}`" if hasattr(value, "name") and not hasattr(value, "to_dict") else "its own table"
+        return (
+            f"`{value.name}`" if hasattr(value, "name") and not hasattr(value, "to_dict") else "its own table"
+        )
     return "required"
 
 
@@ -194,7 +196,9 @@ def _effects(scenario: Any) -> str:
     for group in ("actuator", "sensors"):
         value = getattr(scenario, group)
         default = type(value)()
-        on += [f"`{group}.{f.name}`" for f in fields(value) if getattr(value, f.name) != getattr(default, f.name)]
+        on += [
+            f"`{group}.{f.name}`" for f in fields(value) if getattr(value, f.name) != getattr(default, f.name)
+        ]
     return ", ".join(on) or "none"
 
 
@@ -215,7 +219,15 @@ def presets_table(_: str | None = None) -> str:
         for name, s in PRESETS.items()
     ]
     return _table(
-        ["preset", "what it is", "trajectory", "torque limit [N m]", "duration [s]", "body", "real-robot effects"],
+        [
+            "preset",
+            "what it is",
+            "trajectory",
+            "torque limit [N m]",
+            "duration [s]",
+            "body",
+            "real-robot effects",
+        ],
         rows,
     )
 

@@ -12,7 +12,7 @@ may be given as ``[low, high]`` to draw it at every reset from the env's ``np_ra
 Their defaults are zero / None: the rigid robot of the paper. :func:`encode_plant` turns the true
 robot and the drawn effects of an episode into its plant row (layout ``P_*`` of
 :mod:`mecanum_gym.layout`); the kernel never sees a :class:`~mecanum_gym.robot.RobotParams`.
-The equations are in the env's docstring and the README's section on real-robot effects.
+The equations are on the docs' page "Real-robot effects".
 """
 
 from __future__ import annotations

@@ -389,8 +389,8 @@ PRESETS: dict[str, Scenario] = {
 }
 
 
-#: The real-robot effects of ``randomized_s2r``, drawn per episode (see the README's section on
-#: real-robot effects for where the ranges come from).
+#: The real-robot effects of ``randomized_s2r``, drawn per episode (see the docs' page "Real-robot
+#: effects" for where the ranges come from).
 S2R_ACTUATOR = Actuator(delay=(0.0, 0.02), time_constant=(0.01, 0.05), coulomb_friction=(0.0, 3.0))
 S2R_SENSORS = Sensors(latency=(0.0, 0.02), encoder_counts=(512.0, 4096.0))
 PRESETS["randomized_s2r"] = replace(

@@ -90,7 +90,7 @@ class SimulationConfig:
     :param slip_substeps: steps of the slip model per physics step, each the implicit-explicit
         midpoint rule (second order, :mod:`mecanum_gym.body_dynamics`); unused by the rigid models.
         The default, 4 (2.5 ms steps at the default period), keeps SMC and NNASMC on ``slippery``
-        in the slip limit cycle they settle in with 64 (the README's section on slip has the
+        in the slip limit cycle they settle in with 64 (the docs' page "Physics" has the
         figures); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
     """
 

@@ -2,7 +2,7 @@
 # Coulomb friction, sensor latency, encoder quantisation drawn per episode).
 # - Base: SMC. On the validation seeds 20000-20019 of randomized_s2r it ties PID on settled RMSE
 #   and uses the least control energy and chattering of the three; NNASMC's adaptation is the
-#   worst there (README, "Residual RL where the model is wrong").
+#   worst there (docs/results/residual-s2r.md).
 # - Observation: the env's 15 entries, SMC's action, and the last 4 applied actions and measured
 #   entries (4 periods cover the longest delay plus latency of the preset, 2 + 2).
 # - Reward: agents.training_reward.TrackingReward (log term at 2 mm); the effort and rate

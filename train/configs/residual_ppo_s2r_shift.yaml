@@ -15,7 +15,7 @@
 #   preset's offsets.
 # - Exploration noise std exp(-2) = 0.14 (0.4 N m after the 0.1 scale, 2.7 mm of shift), rollouts
 #   of 512 steps per env; 3M steps.
-# What it gives: README, "Residual RL where the model is wrong".
+# What it gives: docs/results/residual-s2r.md.
 name: residual_ppo_s2r_shift
 algorithm: ppo
 timesteps: 3000000

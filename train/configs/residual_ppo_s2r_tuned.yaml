@@ -9,7 +9,7 @@
 #   preset's offsets.
 # - Exploration noise std exp(-2.5) = 0.08 (0.7 N m after the 0.3 scale), rollouts of 512 steps
 #   per env.
-# What it gives: README, "Residual RL where the model is wrong".
+# What it gives: docs/results/residual-s2r.md.
 name: residual_ppo_s2r_tuned
 algorithm: ppo
 timesteps: 5000000

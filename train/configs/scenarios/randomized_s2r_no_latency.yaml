@@ -1,5 +1,5 @@
-# randomized_s2r without its sensor latency (the rest drawn as in the preset), for the README's
-# section "Residual RL where the model is wrong": how much of the tuned SMC's settled error the
+# randomized_s2r without its sensor latency (the rest drawn as in the preset), for
+# docs/results/residual-s2r.md: how much of the tuned SMC's settled error the
 # latency makes.
 base: randomized_s2r
 sensors:

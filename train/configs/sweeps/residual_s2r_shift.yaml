@@ -1,6 +1,6 @@
 # Residual PPO with a reference shift on the tuned SMC of randomized_s2r, five training seeds,
 # scored on the held-out test seeds of randomized_s2r against that tuned SMC (mecanum-tune's best
-# of family there), the comparator of the README's section "Residual RL where the model is wrong".
+# of family there), the comparator of docs/results/residual-s2r.md.
 name: residual_s2r_shift
 configs: [../residual_ppo_s2r_shift.yaml]
 seeds: [0, 1, 2, 3, 4]
