@@ -159,7 +159,8 @@ def test_documented_observation_table_matches_the_space() -> None:
     """The docs' observation table (generated from OBSERVATION_ENTRIES) against the space."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("docs_hooks", Path(__file__).parents[1] / "docs" / "hooks.py")
+    hooks_file = Path(__file__).parents[1] / "docs" / "hooks.py"
+    spec = importlib.util.spec_from_file_location("docs_hooks", hooks_file)
     assert spec is not None and spec.loader is not None
     hooks = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(hooks)
