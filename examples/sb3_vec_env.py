@@ -32,11 +32,12 @@ def main() -> None:
 
     # Any SB3 VecEnv wrapper fits on top, e.g. observation normalisation for training.
     normalized = VecNormalize(venv, norm_reward=False)
-    obs = normalized.reset()
+    normalized.reset()
     for _ in range(50):
         actions = np.stack([venv.action_space.sample() for _ in range(venv.num_envs)])
         obs, _, _, infos = normalized.step(actions)
-    print(f"VecNormalize: observations {obs.shape}, first robot's pose {infos[0]['pose'].round(2)}")
+    shape = np.asarray(obs).shape
+    print(f"VecNormalize: observations {shape}, first robot's pose {infos[0]['pose'].round(2)}")
 
 
 if __name__ == "__main__":

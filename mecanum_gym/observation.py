@@ -35,6 +35,7 @@ __all__ = [
     "observation_space",
 ]
 
+
 @dataclass(frozen=True)
 class ObservationEntry:
     """One entry of the observation.
