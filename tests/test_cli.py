@@ -1,9 +1,13 @@
-"""What the three command lines share: the ``--out`` checks, scenario files and the one-line error."""
+"""What the command lines share: the ``--out`` checks, scenario files, the one-line error and help
+without reST markup."""
 
 from __future__ import annotations
 
+import importlib
 import os
+import re
 import tempfile
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,7 +18,11 @@ from train.evaluate import main as evaluate_main
 from train.paper import main as paper_main
 from train.train import main as train_main
 
-CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "train" / "configs"
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+#: The console scripts of pyproject.toml: name -> "module:function".
+SCRIPTS: dict[str, str] = PYPROJECT["project"]["scripts"]
 
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], list[str]]] = {
     "mecanum-eval": (evaluate_main, ["--policy", "pid", "--seeds", "0", "--duration", "0.2"]),
@@ -151,3 +159,33 @@ def test_read_only_folder_helper_really_refuses(tmp_path: Path, monkeypatch: pyt
     with pytest.raises(ValueError, match="cannot be created or written"):
         cli.prepare_output(folder)
     folder.chmod(0o755)
+
+
+def help_of(command: str, capsys: pytest.CaptureFixture[str]) -> str:
+    module, function = SCRIPTS[command].split(":")
+    main = getattr(importlib.import_module(module), function)
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    assert exit_.value.code == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", sorted(SCRIPTS))
+def test_no_help_shows_rest_markup(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    text = help_of(command, capsys)
+    assert f"usage: {command}" in text
+    for markup in ("``", ":func:", ":class:", ":mod:", ":data:", ":meth:", ":param", "::"):
+        assert markup not in text, f"{command} --help shows {markup!r}"
+    assert not re.search(r":\w+:`", text), f"{command} --help shows a reST role"
+    assert not [line for line in text.splitlines() if line.lstrip().startswith("`")]
+
+
+def test_plain_text_drops_inline_markup() -> None:
+    text = (
+        "``mecanum-tune``: see :func:`~mecanum_gym.evaluation.evaluate`, :mod:`baselines`, "
+        ":ref:`the guide <guide>` and **this**, *that*; 2*3*4 stays"
+    )
+    assert (
+        cli.plain_text(text) == "mecanum-tune: see evaluate, baselines, the guide and this, that; 2*3*4 stays"
+    )
+    assert cli.summary("\n``a``: first\n    line.\n\nSecond paragraph.\n") == "a: first line."

@@ -7,6 +7,7 @@ status 2, before anything is computed or created where it can be checked first.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -21,12 +22,43 @@ __all__ = [
     "env_arguments",
     "fail",
     "load_scenario_file",
+    "plain_text",
     "prepare_output",
     "scenario_spec",
+    "summary",
 ]
 
 #: The exit status of a command given bad input (argparse's).
 ERROR_STATUS = 2
+
+
+_ROLE = re.compile(r":[\w:.-]+:`(~?)([^`<]*?)(?:\s*<[^`>]*>)?`")
+_LITERAL = re.compile(r"``(.+?)``")
+_EMPHASIS = re.compile(r"(?<![\w*])(\*{1,2})(?=\S)(.+?)(?<=\S)\1(?![\w*])")
+
+
+def plain_text(text: str) -> str:
+    """``text`` without reST inline markup, for the help of a command line.
+
+    A role (``:func:`a.b```) becomes its target (``a.b``; ``b`` after ``~``, the title of
+    ``:ref:`title <target>```), a literal between double backquotes and ``*emphasis*`` or
+    ``**strong**`` lose their marks, and any backquote left over is dropped.
+    """
+
+    def role(match: re.Match[str]) -> str:
+        tilde, target = match.groups()
+        return target.rsplit(".", 1)[-1] if tilde else target
+
+    text = _ROLE.sub(role, text)
+    text = _LITERAL.sub(r"\1", text)
+    text = _EMPHASIS.sub(r"\2", text)
+    return text.replace("`", "")
+
+
+def summary(doc: str | None) -> str:
+    """The first paragraph of a docstring on one line, as plain text (:func:`plain_text`)."""
+    paragraph = (doc or "").strip().split("\n\n", 1)[0]
+    return plain_text(" ".join(paragraph.split()))
 
 
 def fail(prog: str, error: BaseException | str) -> int:

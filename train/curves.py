@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from train.cli import summary
+
 __all__ = ["group_runs", "main", "plot_learning_curves", "read_evaluations"]
 
 PANELS = (
@@ -94,7 +96,7 @@ def plot_learning_curves(runs: Sequence[str | Path], out: str | Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m train.curves", description=summary(__doc__))
     parser.add_argument("runs", nargs="+", help="run directories of mecanum-train")
     parser.add_argument("--out", default="results/learning_curves.png", help="PNG file to write")
     args = parser.parse_args(argv)

@@ -46,6 +46,7 @@ from mecanum_gym.evaluation import evaluate
 from mecanum_gym.metrics import MAIN_METRICS, METRICS
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.specs import check_fields
+from train.cli import summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons
 from train.train import TrainConfig, train
@@ -456,9 +457,7 @@ def check_output(out: str | Path, resume: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-sweep``; 0 on success, 2 on bad input (the message on stderr)."""
-    parser = argparse.ArgumentParser(
-        prog="mecanum-sweep", description="A grid of training configs x seeds on Ray Tune."
-    )
+    parser = argparse.ArgumentParser(prog="mecanum-sweep", description=summary(__doc__))
     parser.add_argument(
         "--config", required=True, help="sweep file, e.g. train/configs/sweeps/residual_seeds.yaml"
     )

@@ -55,7 +55,7 @@ from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.specs import check_fields
-from train.cli import fail, prepare_output, scenario_spec
+from train.cli import fail, prepare_output, scenario_spec, summary
 
 __all__ = [
     "CheckpointConfig",
@@ -510,7 +510,7 @@ def _learn(
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-train``; 0 on success, 2 on bad input (the message on stderr)."""
-    parser = argparse.ArgumentParser(prog="mecanum-train", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="mecanum-train", description=summary(__doc__))
     parser.add_argument("--config", required=True, help="YAML config, e.g. train/configs/residual_sac.yaml")
     parser.add_argument("--timesteps", type=int, help="total env steps (replaces the config's)")
     parser.add_argument("--seed", type=int, help="seed (replaces the config's)")

@@ -45,6 +45,7 @@ from typing import Any
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from train.cli import summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
@@ -383,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-tune``; 0 on success, 2 on bad input (the message on stderr)."""
     from train.evaluate import parse_seeds
 
-    parser = argparse.ArgumentParser(prog="mecanum-tune", description=__doc__.split("\n")[0].strip('`r" '))
+    parser = argparse.ArgumentParser(prog="mecanum-tune", description=summary(__doc__))
     parser.add_argument(
         "--controller", nargs="+", default=list(SEARCH_SPACES), help="controllers (default all)"
     )
