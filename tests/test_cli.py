@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from baselines import CONTROLLERS
+from mecanum_gym.scenarios import PRESETS
 from train import cli
 from train.evaluate import main as evaluate_main
 from train.paper import main as paper_main
@@ -189,3 +191,15 @@ def test_plain_text_drops_inline_markup() -> None:
         cli.plain_text(text) == "mecanum-tune: see evaluate, baselines, the guide and this, that; 2*3*4 stays"
     )
     assert cli.summary("\n``a``: first\n    line.\n\nSecond paragraph.\n") == "a: first line."
+
+
+def test_eval_help_explains_the_policy_forms_and_lists_the_presets(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    text = help_of("mecanum-eval", capsys)
+    for form in ("C:FILE.yaml", "C:tuned", "best:SCENARIO", "MODEL.zip", *CONTROLLERS):
+        assert form in text
+    assert re.search(r"^  C  +controller family", text, re.MULTILINE)
+    assert re.search(r"^  best  +the best of family of the scenario evaluated", text, re.MULTILINE)
+    for name in PRESETS:
+        assert re.search(rf"\b{re.escape(name)}\b", text), f"preset {name} is not in mecanum-eval --help"

@@ -28,16 +28,18 @@ from __future__ import annotations
 
 import argparse
 import re
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
 from mecanum_gym.evaluation import check_seeds
 from mecanum_gym.interface import split_kwargs
+from mecanum_gym.scenarios import PRESETS
 from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
-__all__ = ["main", "parse_seeds"]
+__all__ = ["main", "parse_seeds", "policy_help"]
 
 
 _SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
@@ -61,19 +63,50 @@ def parse_seeds(specs: Sequence[str]) -> list[int]:
     return list(check_seeds(seeds))
 
 
+def policy_help() -> str:
+    """The forms of ``--policy`` and the scenario presets, as ``mecanum-eval --help`` ends with them."""
+    from baselines import CONTROLLERS
+
+    presets = textwrap.fill(", ".join(PRESETS), width=76, initial_indent="  ", subsequent_indent="  ")
+    return f"""\
+policies (--policy), each one of:
+  C              controller family C ({", ".join(CONTROLLERS)}) with its default options
+  C:FILE.yaml    controller C with the options of a YAML file, e.g.
+                 nnasmc:train/configs/tuned/nnasmc_paper.yaml
+  C:tuned        controller C with the options mecanum-tune wrote for the scenario
+                 evaluated (train/configs/tuned/C_SCENARIO.yaml)
+  best           the best of family of the scenario evaluated: of every controller
+                 family, tuned or default, the one with the lowest validation
+                 settled_rmse in the scenario's tuning records (train/configs/tuned/)
+  best:SCENARIO  the best of family of the preset SCENARIO, run on every scenario
+                 evaluated
+  MODEL.zip      a model saved by mecanum-train (needs the "rl" extra); loading a
+                 model runs code from it: evaluate only files you trust
+
+scenarios (--scenario): a preset or a YAML file of a scenario mapping. Presets:
+{presets}
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-eval``; 0 on success, 2 on bad input (the message on stderr)."""
     parser = argparse.ArgumentParser(
-        prog="mecanum-eval", description="Score policies on MecanumTrack-v0 scenarios and seeds."
+        prog="mecanum-eval",
+        description="Score policies on MecanumTrack-v0 scenarios and seeds.",
+        epilog=policy_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
-        "--policy", nargs="+", required=True, help="controller names (pid smc nnasmc) or saved model zips"
+        "--policy",
+        nargs="+",
+        required=True,
+        help="controllers (C, C:FILE.yaml, C:tuned), best, best:SCENARIO or model zips: see below",
     )
     parser.add_argument(
         "--scenario",
         nargs="+",
         default=["paper"],
-        help="scenario presets or YAML scenario files (default paper)",
+        help="scenario presets (see below) or YAML scenario files (default paper)",
     )
     parser.add_argument(
         "--seeds", nargs="+", default=["0-99"], help="seeds, e.g. 0-99 or 0,5,7 (default 0-99)"
