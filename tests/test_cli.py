@@ -1,11 +1,14 @@
-"""What the command lines share: the ``--out`` checks, scenario files, the one-line error and help
-without reST markup."""
+"""What the command lines share: the ``--out`` checks, scenario files, the one-line error, a missing
+extra's message and help without reST markup."""
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import os
 import re
+import subprocess
+import sys
 import tempfile
 import tomllib
 from collections.abc import Callable
@@ -203,3 +206,110 @@ def test_eval_help_explains_the_policy_forms_and_lists_the_presets(
     assert re.search(r"^  best  +the best of family of the scenario evaluated", text, re.MULTILINE)
     for name in PRESETS:
         assert re.search(rf"\b{re.escape(name)}\b", text), f"preset {name} is not in mecanum-eval --help"
+
+
+def requirements(extra: str) -> set[str]:
+    """The normalised names of the distributions an extra of pyproject.toml installs, nested extras too."""
+    names: set[str] = set()
+    for requirement in PYPROJECT["project"]["optional-dependencies"][extra]:
+        match = re.match(r"([\w.-]+)(?:\[([^]]*)\])?", requirement)
+        assert match is not None
+        if match.group(1) == "mecanum-track":
+            for included in match.group(2).split(","):
+                names |= requirements(included)
+        else:
+            names.add(re.sub(r"[-_.]+", "-", match.group(1)).lower())
+    return names
+
+
+def test_the_modules_of_each_extra_come_with_it() -> None:
+    distributions = importlib.metadata.packages_distributions()
+    for extra, modules in cli.EXTRA_MODULES.items():
+        installed = requirements(extra)
+        for module in modules:
+            names = {re.sub(r"[-_.]+", "-", name).lower() for name in distributions[module.split(".")[0]]}
+            assert names & installed, f"{module} of {extra!r} is not installed by the extra"
+
+
+#: Runs a console script as its entry point does, with the packages of argv[1] (comma-separated) not
+#: found, as if they were not installed. (A ``None`` in sys.modules would also stop their import, but
+#: scipy takes a "torch" entry there for torch itself.)
+WITHOUT = """
+import importlib, sys
+
+class NotInstalled:
+    missing = sys.argv[1].split(",")
+
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name.split(".")[0] in cls.missing:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+
+sys.meta_path.insert(0, NotInstalled)
+module, function = sys.argv[2].split(":")
+sys.argv = sys.argv[3:]
+sys.exit(getattr(importlib.import_module(module), function)())
+"""
+
+
+def run_without(modules: str, command: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", WITHOUT, modules, SCRIPTS[command], command, *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize(
+    ("command", "missing", "args", "extra"),
+    [
+        ("mecanum-tune", "ray", ["--scenario", "paper"], "sweep"),
+        ("mecanum-tune", "optuna", ["--scenario", "paper"], "sweep"),
+        ("mecanum-sweep", "ray", ["--config", "{CONFIG}"], "sweep"),
+        ("mecanum-sweep", "rliable", ["--config", "{CONFIG}"], "sweep"),
+        ("mecanum-sweep", "torch,yaml", ["--config", "{CONFIG}", "--rescore"], "sweep"),
+        ("mecanum-train", "torch", ["--config", "{CONFIG}"], "rl"),
+        ("mecanum-train", "stable_baselines3", ["--config", "{CONFIG}"], "rl"),
+        ("mecanum-train", "yaml", ["--config", "{CONFIG}"], "rl"),
+        ("mecanum-eval", "scipy", ["--policy", "pid"], "stats"),
+        ("mecanum-eval", "torch", ["--policy", "pid", "{MODEL}"], "rl"),
+        ("mecanum-eval", "yaml", ["--policy", "nnasmc:{OPTIONS}"], "rl"),
+        ("mecanum-eval", "yaml", ["--policy", "nnasmc:tuned"], "rl"),
+        ("mecanum-eval", "yaml", ["--policy", "pid", "--scenario", "{SCENARIO}"], "rl"),
+        ("mecanum-paper", "matplotlib", [], "plots"),
+        ("mecanum-pareto", "matplotlib", ["--scenario", "paper"], "plots"),
+    ],
+)
+def test_a_missing_extra_is_one_error_line_naming_it(
+    command: str, missing: str, args: list[str], extra: str, tmp_path: Path
+) -> None:
+    (tmp_path / "model.zip").write_bytes(b"not read")
+    files = {
+        "CONFIG": str(CONFIGS / ("sweeps/residual_seeds.yaml" if command == "mecanum-sweep" else "sac.yaml")),
+        "MODEL": str(tmp_path / "model.zip"),
+        "OPTIONS": str(CONFIGS / "tuned" / "nnasmc_paper.yaml"),
+        "SCENARIO": str(CONFIGS / "scenarios" / "randomized_s2r_no_latency.yaml"),
+    }
+    result = run_without(
+        missing, command, *[arg.format(**files) for arg in args], "--out", str(tmp_path / "out")
+    )
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1, result.stderr
+    assert result.stderr.startswith(f"{command}: error: ")
+    assert f'needs the "{extra}" extra' in result.stderr
+    assert result.stderr.rstrip().endswith(f'pip install "mecanum-track[{extra}]"')
+    assert not (tmp_path / "out").exists()
+
+
+def test_rescoring_a_sweep_does_not_need_ray(tmp_path: Path) -> None:
+    config = str(CONFIGS / "sweeps" / "residual_seeds.yaml")
+    result = run_without(
+        "ray,optuna", "mecanum-sweep", "--config", config, "--out", str(tmp_path), "--rescore"
+    )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    expected = f"no finished sweep to score again in {tmp_path.resolve()} (no summary.json)"
+    assert result.stderr == f"mecanum-sweep: error: {expected}\n"

@@ -1,35 +1,79 @@
 """What the command lines share: env options, scenario files, the output directory and the error path.
 
 Every command reports bad input the same way: one line ``PROG: error: MESSAGE`` on stderr and exit
-status 2, before anything is computed or created where it can be checked first.
+status 2, before anything is computed or created where it can be checked first. A missing extra
+of the package is reported so too (:func:`require_extra`): the command modules import the
+extras' packages only when they run, so that ``--help`` and this line work without them.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import re
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from gymnasium.error import DependencyNotInstalled
 
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
 from mecanum_gym.scenarios import PRESETS, make_scenario
 
 __all__ = [
     "ERROR_STATUS",
+    "EXTRA_MODULES",
+    "MissingExtra",
     "add_env_options",
     "env_arguments",
     "fail",
     "load_scenario_file",
     "plain_text",
     "prepare_output",
+    "require_extra",
     "scenario_spec",
     "summary",
 ]
 
 #: The exit status of a command given bad input (argparse's).
 ERROR_STATUS = 2
+
+#: The modules the commands import from each extra of the package (``pyproject.toml``), with
+#: those of the extras it includes.
+EXTRA_MODULES: dict[str, tuple[str, ...]] = {
+    "stats": ("scipy.stats",),
+    "plots": ("matplotlib", "scipy.stats"),
+    "rl": ("torch", "stable_baselines3", "tensorboard", "tqdm", "rich", "yaml", "scipy.stats"),
+    "sweep": (
+        "ray.tune", "optuna", "rliable.metrics",
+        "torch", "stable_baselines3", "tensorboard", "tqdm", "rich", "yaml", "scipy.stats",
+    ),
+}  # fmt: skip
+
+
+class MissingExtra(DependencyNotInstalled):
+    """An extra of the package that something needs is not installed; the message says how to install it."""
+
+
+def require_extra(extra: str, what: str, modules: Sequence[str] | None = None) -> None:
+    """Check that the modules ``what`` needs from the extra ``extra`` import.
+
+    :param extra: an extra of the package, a key of :data:`EXTRA_MODULES`.
+    :param what: what needs them, the start of the message (``"mecanum-tune"``, ``"loading m.zip"``).
+    :param modules: the modules to import (default: all of the extra's).
+    :raises MissingExtra: one of them does not import; the message names the extra and its install
+        command, e.g. ``mecanum-tune needs the "sweep" extra (No module named 'ray'): pip install
+        "mecanum-track[sweep]"``.
+    """
+    for module in EXTRA_MODULES[extra] if modules is None else modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise MissingExtra(
+                f'{what} needs the "{extra}" extra ({error}): pip install "mecanum-track[{extra}]"'
+            ) from error
 
 
 _ROLE = re.compile(r":[\w:.-]+:`(~?)([^`<]*?)(?:\s*<[^`>]*>)?`")
@@ -94,14 +138,14 @@ def load_scenario_file(path: str | Path) -> dict[str, Any]:
 
     :returns: the mapping, checked by building the scenario.
     :raises ValueError: no such file, YAML that does not parse, or not a valid scenario.
+    :raises MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no such scenario file: {path}")
-    try:
-        import yaml
-    except ImportError as error:
-        raise ValueError(f"reading {path} needs PyYAML (pip install pyyaml)") from error
+    require_extra("rl", f"reading {path}", ["yaml"])
+    import yaml
+
     try:
         values = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
@@ -121,6 +165,7 @@ def scenario_spec(spec: str, relative_to: str | Path | None = None) -> str | dic
     :param spec: a preset name of :data:`mecanum_gym.scenarios.PRESETS` or a file path.
     :param relative_to: the directory a relative file path starts from (default: the working one).
     :raises ValueError: neither a preset nor a readable scenario file.
+    :raises MissingExtra: a file, without PyYAML.
     """
     if spec in PRESETS:
         return spec

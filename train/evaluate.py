@@ -35,7 +35,15 @@ from pathlib import Path
 from mecanum_gym.evaluation import check_seeds
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.scenarios import PRESETS
-from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
+from train.cli import (
+    MissingExtra,
+    add_env_options,
+    env_arguments,
+    fail,
+    prepare_output,
+    require_extra,
+    scenario_spec,
+)
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
@@ -115,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     add_env_options(parser)
     args = parser.parse_args(argv)
     try:
+        require_extra("stats", parser.prog)
         seeds = parse_seeds(args.seeds)
         policies = [resolve_policy(spec) for spec in args.policy]
         env_kwargs = env_arguments(args.control_period, args.duration)
@@ -123,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
             split_kwargs(spec, env_kwargs)
         prepare_output(args.out)
         results = evaluate_all(policies, scenarios, seeds, env_kwargs, settle_time=args.settle_time)
-    except ValueError as error:
+    except (MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     write_episodes_csv(args.out / "episodes.csv", results)
     settings = {

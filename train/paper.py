@@ -30,20 +30,32 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from baselines import CONTROLLERS
 from mecanum_gym.evaluation import EvaluationResult
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, METRICS, inferred_disturbance_window, position_errors
-from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
+from train.cli import (
+    MissingExtra,
+    add_env_options,
+    env_arguments,
+    fail,
+    prepare_output,
+    require_extra,
+    scenario_spec,
+)
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, json_safe, markdown_table, write_episodes_csv, write_summary_json
+
+# matplotlib (the "plots" extra) is imported where the figures are drawn, so that mecanum-paper
+# without it says which extra to install.
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "PAPER_METRICS",
@@ -237,6 +249,8 @@ def plot_paper_figures(
     :param results: :func:`run_paper`'s results (with records), all of one scenario and length.
     :param settle_time: figures 4 and 5 scale their lower panel to the errors from this time on, s.
     """
+    from matplotlib.figure import Figure
+
     traces = {name: result.episode_records(0) for name, result in results.items()}
     first = next(iter(traces.values()))
     time, reference = first["time"], first["reference"]
@@ -371,6 +385,8 @@ def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") 
     :param path: the PNG file to write.
     :param metric: a metric of :data:`mecanum_gym.metrics.METRICS`.
     """
+    from matplotlib.figure import Figure
+
     controllers = list(dict.fromkeys(policy for policy, _ in results))
     scenarios = list(dict.fromkeys(scenario for _, scenario in results))
     width = 0.8 / len(controllers)
@@ -454,6 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     env_kwargs = env_arguments(args.control_period, args.duration)
     settings: dict[str, Any] = {"env_kwargs": env_kwargs, "settle_time": args.settle_time}
     try:
+        require_extra("plots", parser.prog)
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         names = args.scenario or (list(ROBUSTNESS_SEEDS) if args.robustness else ["paper"])
@@ -467,7 +484,7 @@ def main(argv: list[str] | None = None) -> int:
             robustness = run_robustness(seeds, env_kwargs, settle_time=args.settle_time)
         else:
             results = run_paper(env_kwargs, settle_time=args.settle_time, scenario=names[0])
-    except ValueError as error:
+    except (MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     if args.robustness:
         table = markdown_table(robustness)

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import sys
 from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 
 from mecanum_gym.scenarios import PRESETS
+from train.cli import MissingExtra, fail, require_extra
 from train.evaluate import parse_seeds
 from train.policies import NamedPolicy, evaluate_all, resolve_policy, scripted_policy
 
@@ -94,15 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/pareto"), help="output directory")
     args = parser.parse_args(argv)
     try:
+        require_extra("plots", parser.prog)
         unknown = [name for name in args.scenario if name not in PRESETS]
         if unknown:
             raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(PRESETS)}")
         seeds = parse_seeds(args.seeds)
         policies = [resolve_policy(spec) for spec in args.policy] + front_policies(args.outer_kp)
         results = evaluate_all(policies, args.scenario, seeds)
-    except ValueError as error:
-        print(f"mecanum-pareto: error: {error}", file=sys.stderr)
-        return 2
+    except (MissingExtra, ValueError) as error:
+        return fail(parser.prog, error)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "pareto.csv").open("w", newline="") as file:
         writer = csv.writer(file)

@@ -18,9 +18,13 @@ from typing import Any
 from mecanum_gym.evaluation import Policy, PolicyFactory, evaluate
 from mecanum_gym.interface import ControlInterface
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
+from train.cli import require_extra
 from train.reporting import Results
 
 __all__ = ["NamedPolicy", "evaluate_all", "load_learned_policy", "resolve_policy", "scripted_policy"]
+
+#: The modules of the ``rl`` extra that loading a saved model needs.
+_MODEL_MODULES = ("torch", "stable_baselines3")
 
 
 @dataclass(frozen=True)
@@ -53,18 +57,16 @@ def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
     a second thread only adds OpenMP's synchronisation, and with another job on the machine each
     call then waits for a time slice (100 times slower measured here).
 
-    :raises ValueError: no such file, or the RL dependencies are not installed.
+    :raises ValueError: no such file.
+    :raises train.cli.MissingExtra: torch or Stable-Baselines3 (the ``rl`` extra) is not installed.
     """
     if not Path(path).is_file():
         raise ValueError(f"no such model file: {path}")
-    try:
-        import torch
+    require_extra("rl", f"loading {path}", _MODEL_MODULES)
+    import torch
 
-        from agents import load_policy
-    except ImportError as error:
-        raise ValueError(
-            f"loading {path} needs the RL part of the package (pip install 'mecanum-track[rl]'): {error}"
-        ) from error
+    from agents import load_policy
+
     torch.set_num_threads(1)
     try:
         return load_policy(path, env)
@@ -79,6 +81,8 @@ def resolve_policy(spec: str) -> NamedPolicy:
     ``nnasmc:tuned``, ``best`` and ``best:SCENARIO``.
 
     :raises ValueError: none of these, or a tuned name whose files are missing or malformed.
+    :raises train.cli.MissingExtra: a model file without the ``rl`` extra, or a tuned name's YAML
+        file without PyYAML.
     """
     from baselines import CONTROLLERS
     from train.tuned import tuned_policy
@@ -89,6 +93,7 @@ def resolve_policy(spec: str) -> NamedPolicy:
     if tuned is not None:
         return NamedPolicy(spec, tuned)
     if Path(spec).is_file():
+        require_extra("rl", f"loading {spec}", _MODEL_MODULES)
         return NamedPolicy(spec, partial(load_learned_policy, spec))
     raise ValueError(
         f"unknown policy {spec!r}: neither a controller ({', '.join(CONTROLLERS)}) nor a model file"

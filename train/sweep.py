@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import shutil
 import sys
@@ -39,14 +38,11 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import yaml
-from stable_baselines3.common.callbacks import BaseCallback
-
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.metrics import MAIN_METRICS, METRICS
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.specs import check_fields
-from train.cli import summary
+from train.cli import EXTRA_MODULES, MissingExtra, fail, require_extra, summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons
 from train.train import TrainConfig, train
@@ -55,6 +51,9 @@ __all__ = ["MODELS", "SweepConfig", "TestConfig", "load_sweep", "main", "run_swe
 
 #: The models of a run that are scored: the last one and the one the periodic evaluation kept.
 MODELS = ("final", "best")
+
+#: The modules of the ``sweep`` extra that ``--rescore`` needs: all but Ray Tune and Optuna.
+RESCORE_MODULES = tuple(name for name in EXTRA_MODULES["sweep"] if name not in ("ray.tune", "optuna"))
 
 #: The files of a run that a Tune checkpoint carries (besides the ``mecanum-train`` checkpoint).
 _RUN_FILES = ("evaluations.csv", "best_model.zip", "best_model.json", "final_model.zip", "final_model.json")
@@ -166,6 +165,8 @@ def load_sweep(path: str | Path) -> SweepConfig:
         a bad value, two configs of the same name, or a baseline that is neither a config of the
         sweep nor a policy of ``mecanum-eval``.
     """
+    import yaml
+
     from train.policies import resolve_policy
 
     path = Path(path)
@@ -198,36 +199,6 @@ def load_sweep(path: str | Path) -> SweepConfig:
         raise ValueError(f"{path}: {error}") from error
     object.__setattr__(sweep, "training", training)
     return sweep
-
-
-class TuneCheckpointCallback(BaseCallback):
-    """Report a Tune checkpoint after each ``mecanum-train`` checkpoint; stop on a non-finite loss.
-
-    :param config: the run's config.
-    :param out: the run's directory.
-    """
-
-    def __init__(self, config: TrainConfig, out: Path) -> None:
-        super().__init__()
-        self.config = config
-        self.out = out
-        self.save_freq = max(1, config.checkpoint.every // config.n_envs)  # as CheckpointCallback counts
-
-    def _on_step(self) -> bool:
-        if self.n_calls % self.save_freq == 0 and self.num_timesteps < self.config.timesteps:
-            zip_path = self.out / "checkpoints" / f"rl_model_{self.num_timesteps}_steps.zip"
-            _report(
-                {"timesteps": self.num_timesteps},
-                self.out,
-                zip_path.parent.glob(f"*_{self.num_timesteps}_steps*"),
-            )
-        return True
-
-    def _on_rollout_end(self) -> None:
-        losses = {k: v for k, v in self.model.logger.name_to_value.items() if "loss" in k}
-        bad = {k: v for k, v in losses.items() if not math.isfinite(v)}
-        if bad:
-            raise FloatingPointError(f"non-finite loss at {self.num_timesteps} steps: {bad}")
 
 
 def _report(metrics: dict[str, Any], out: Path, checkpoint_files: Any) -> None:
@@ -267,6 +238,8 @@ def score_run(out: Path, test: TestConfig) -> dict[str, float]:
 def _sweep_trial(params: dict[str, Any], *, configs: dict[str, TrainConfig], test: TestConfig) -> None:
     """Tune's trainable: train one (config, seed), reporting checkpoints, then score its models."""
     from ray import tune
+
+    from train.callbacks import TuneCheckpointCallback
 
     config = configs[params["config"]].with_overrides(seed=params["seed"])
     out = Path(tune.get_context().get_trial_dir()) / "run"
@@ -472,15 +445,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     try:
+        require_extra("sweep", parser.prog, RESCORE_MODULES if args.rescore else None)
         sweep = load_sweep(args.config)
         if args.rescore:
             print(markdown_comparisons(rescore_sweep(sweep, args.out)))
             return 0
         check_output(args.out, args.resume)
         check_address(args.address)
-    except (FileNotFoundError, ValueError) as error:
-        print(f"mecanum-sweep: error: {error}", file=sys.stderr)
-        return 2
+    except (FileNotFoundError, MissingExtra, ValueError) as error:
+        return fail(parser.prog, error)
     start_ray(args.address, args.num_cpus)
     try:
         comparisons = run_sweep(sweep, args.out, resume=args.resume)

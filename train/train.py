@@ -26,36 +26,25 @@ seen them.
 from __future__ import annotations
 
 import argparse
-import csv
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
-import yaml
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
-from stable_baselines3.common.vec_env import VecNormalize
-
-from agents.algorithms import algorithm_class, check_hyperparameters, make_model
-from agents.policy import (
-    LearnedPolicy,
-    PolicySpec,
-    ResidualSpec,
-    action_shape,
-    make_env,
-    make_training_envs,
-    observation_shape,
-    save_policy,
-)
-from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.specs import check_fields
-from train.cli import fail, prepare_output, scenario_spec, summary
+from train.cli import MissingExtra, fail, prepare_output, require_extra, scenario_spec, summary
+
+# torch, Stable-Baselines3 and agents (the "rl" extra) are imported where they are used, so that
+# mecanum-train without them says which extra to install.
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents.policy import PolicySpec, ResidualSpec
+    from agents.training_reward import TrackingReward
 
 __all__ = [
     "CheckpointConfig",
@@ -174,6 +163,10 @@ class TrainConfig:
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
 
     def __post_init__(self) -> None:
+        from agents.algorithms import algorithm_class, check_hyperparameters
+        from agents.policy import ResidualSpec
+        from agents.training_reward import TrackingReward
+
         if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]+", self.name):
             raise ValueError(f"name must be letters, digits, '_', '-' or '.', got {self.name!r}")
         algorithm_class(self.algorithm)
@@ -243,6 +236,8 @@ class TrainConfig:
 
     def policy_spec(self) -> PolicySpec:
         """The description saved beside the models of this run."""
+        from agents.policy import PolicySpec, action_shape, observation_shape
+
         return PolicySpec(
             algorithm=self.algorithm,
             env=dict(self.env),
@@ -262,6 +257,8 @@ def load_config(path: str | Path) -> TrainConfig:
     :raises FileNotFoundError: no such file.
     :raises ValueError: not a valid config (see :meth:`TrainConfig.from_dict`).
     """
+    import yaml
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no such config file: {path}")
@@ -313,72 +310,14 @@ def evaluate_model(
 
     :returns: the mean over the episodes of each of :data:`LOGGED_METRICS`.
     """
+    from agents.policy import LearnedPolicy
+
     kwargs = dict(env_kwargs)
     scenario = kwargs.pop("scenario", "paper")
     result = evaluate(
         lambda env: LearnedPolicy(model, spec, env, model.get_vec_normalize_env()), scenario, seeds, kwargs
     )
     return {name: result.summary[name]["mean"] for name in LOGGED_METRICS}
-
-
-class TrackingEvalCallback(BaseCallback):
-    """Evaluate on held-out seeds at the start, every ``config.evaluation.every`` steps and at the end.
-
-    Keeps the best model.
-
-    The best model is the one with the lowest mean ``position_rmse`` (the project's main tracking
-    metric); each evaluation is logged to TensorBoard (``eval/*``) and appended to
-    ``evaluations.csv``.
-    """
-
-    def __init__(self, config: TrainConfig, out: Path) -> None:
-        super().__init__()
-        self.config = config
-        self.out = out
-        self.spec = config.policy_spec()
-        self.seeds = [config.evaluation.seed + i for i in range(config.evaluation.episodes)]
-        self.best = math.inf
-        self.csv_path = out / "evaluations.csv"
-        self.next_evaluation = 0
-        self.evaluated_at = -1
-
-    def _on_training_start(self) -> None:
-        every = self.config.evaluation.every
-        self.next_evaluation = (self.num_timesteps // every + 1) * every
-        if self.num_timesteps == 0:
-            self.evaluate()  # the untrained agent: for a zero-initialised residual, its base controller
-        elif self.csv_path.is_file():
-            with self.csv_path.open() as file:
-                errors = [float(row["position_rmse"]) for row in csv.DictReader(file)]
-            self.best = min(errors, default=math.inf)
-
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self.next_evaluation:
-            self.evaluate()
-        return True
-
-    def _on_training_end(self) -> None:
-        if self.evaluated_at != self.num_timesteps:
-            self.evaluate()
-
-    def evaluate(self) -> dict[str, float]:
-        """Evaluate now, log, and save the model if it is the best so far."""
-        every = self.config.evaluation.every
-        self.evaluated_at = self.num_timesteps
-        self.next_evaluation = (self.num_timesteps // every + 1) * every
-        result = evaluate_model(self.model, self.spec, self.config.evaluation_env, self.seeds)
-        for key, value in result.items():
-            self.logger.record(f"eval/{key}", value)
-        new_file = not self.csv_path.is_file()
-        with self.csv_path.open("a", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=["timesteps", *result])
-            if new_file:
-                writer.writeheader()
-            writer.writerow({"timesteps": self.num_timesteps, **result})
-        if result["position_rmse"] < self.best:
-            self.best = result["position_rmse"]
-            save_policy(self.model, self.out / "best_model", self.spec, self.model.get_vec_normalize_env())
-        return result
 
 
 def _companion(checkpoint: Path, kind: str) -> Path | None:
@@ -415,6 +354,9 @@ def prepare_run(
         that cannot be loaded, of another algorithm or already at ``config.timesteps`` or beyond,
         or an ``out`` that cannot be created or written.
     """
+    from agents.algorithms import algorithm_class
+    from agents.policy import make_env
+
     check_output(out, resume)
     make_env(config.env, config.residual, config.training_reward).close()
     model: BaseAlgorithm | None = None
@@ -462,6 +404,14 @@ def _learn(
     callbacks: Sequence[BaseCallback],
 ) -> BaseAlgorithm:
     """Train the run prepared by :func:`prepare_run` (``model``: the loaded checkpoint, or None)."""
+    import torch
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.algorithms import make_model
+    from agents.policy import make_training_envs, save_policy
+    from train.callbacks import TrackingEvalCallback
+
     torch.set_num_threads(1)
     # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
     env_seed = config.seed + (0 if model is None else model.num_timesteps)
@@ -519,10 +469,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     try:
+        require_extra("rl", parser.prog)
         config = load_config(args.config).with_overrides(timesteps=args.timesteps, seed=args.seed)
         out = Path(args.out) if args.out else Path("runs") / f"{config.name}_s{config.seed}"
         model = prepare_run(config, out, args.resume)
-    except (FileNotFoundError, ValueError) as error:
+    except (FileNotFoundError, MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     _learn(config, out, model, args.resume, not args.no_progress_bar, ())
     print(f"saved {out / 'final_model.zip'} and {out / 'best_model.zip'}")

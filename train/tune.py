@@ -45,7 +45,7 @@ from typing import Any
 from mecanum_gym.evaluation import evaluate
 from mecanum_gym.scenarios import PRESETS
 from mecanum_gym.vector_env import MecanumTrackVectorEnv
-from train.cli import summary
+from train.cli import MissingExtra, fail, require_extra, summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
@@ -68,6 +68,10 @@ DEFAULT_TRIALS = 40
 
 #: The validation metrics a trial reports (means over the episodes).
 REPORTED_METRICS = ("settled_rmse", "position_rmse", "control_energy", "chattering", "terminated")
+
+#: The modules of the ``sweep`` extra that a study needs (Ray Tune and Optuna; PyYAML and scipy
+#: through the ``rl`` extra it includes; not torch).
+TUNE_MODULES = ("ray.tune", "optuna", "yaml", "scipy.stats")
 
 #: The objective reported for a trial whose ``settled_rmse`` is not finite, m.
 FAILED_OBJECTIVE = 1e3
@@ -411,6 +415,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
     args = parser.parse_args(argv)
     try:
+        require_extra("sweep", parser.prog, TUNE_MODULES)
         seeds = parse_seeds(args.validation_seeds)
         for controller in args.controller:
             for scenario in args.scenario:
@@ -418,9 +423,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.concurrency < 1:
             raise ValueError(f"--concurrency must be >= 1, got {args.concurrency}")
         check_address(args.address)
-    except ValueError as error:
-        print(f"mecanum-tune: error: {error}", file=sys.stderr)
-        return 2
+    except (MissingExtra, ValueError) as error:
+        return fail(parser.prog, error)
     start_ray(args.address, args.num_cpus)
     try:
         for scenario in args.scenario:

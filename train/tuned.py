@@ -29,11 +29,10 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from mecanum_gym.evaluation import Policy, PolicyFactory
 from mecanum_gym.interface import ControlInterface
 from mecanum_gym.specs import check_fields
+from train.cli import require_extra
 
 __all__ = [
     "TUNED_DIR",
@@ -92,7 +91,13 @@ def _plain(value: Any) -> Any:
 
 
 def write_tuned(record: TuningRecord, directory: str | Path | None = None) -> tuple[Path, Path]:
-    """Write the options file and the record of a study; returns their paths."""
+    """Write the options file and the record of a study; returns their paths.
+
+    :raises train.cli.MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
+    """
+    require_extra("rl", "writing tuned options", ["yaml"])
+    import yaml
+
     options_path, record_path = tuned_paths(record.controller, record.scenario, directory)
     options_path.parent.mkdir(parents=True, exist_ok=True)
     options = {name: _plain(value) for name, value in record.options.items()}
@@ -112,10 +117,14 @@ def read_options(path: str | Path) -> dict[str, Any]:
     The values are checked by the controller when it is built (``baselines.make``).
 
     :raises ValueError: no such file, or not a mapping with string keys.
+    :raises train.cli.MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no such options file: {path}")
+    require_extra("rl", f"reading {path}", ["yaml"])
+    import yaml
+
     values = yaml.safe_load(path.read_text())
     if values is None:
         return {}
@@ -226,6 +235,8 @@ def tuned_policy(spec: str) -> PolicyFactory | None:
 
     :raises ValueError: an unknown controller, a missing options file, a malformed file, or an
         unknown scenario or missing tuning records after ``best:``.
+    :raises train.cli.MissingExtra: a name whose options are read from YAML, without PyYAML (of
+        the ``rl`` extra); for ``best`` that is known only when the policy is built.
     """
     from baselines import CONTROLLERS
     from mecanum_gym.scenarios import PRESETS
@@ -238,11 +249,13 @@ def tuned_policy(spec: str) -> PolicyFactory | None:
     if head == "best":
         if tail not in PRESETS:
             raise ValueError(f"unknown scenario {tail!r} in {spec!r}; known: {sorted(PRESETS)}")
-        best_of_family(tail)
+        if best_of_family(tail).options_path is not None:
+            require_extra("rl", spec, ["yaml"])
         return partial(_build_best, tail)
     if head not in CONTROLLERS:
         return None
     if tail == "tuned":
+        require_extra("rl", spec, ["yaml"])
         return partial(_build_tuned, head)
     read_options(tail)
     return partial(_build, head, tail)
