@@ -11,14 +11,33 @@ import csv
 import math
 from pathlib import Path
 
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common import callbacks as sb3_callbacks
+from stable_baselines3.common.callbacks import BaseCallback, ProgressBarCallback
 
 from agents.policy import save_policy
 from train import sweep
 from train import train as training
 from train.train import TrainConfig
 
-__all__ = ["TrackingEvalCallback", "TuneCheckpointCallback"]
+__all__ = ["RolloutProgressBar", "TrackingEvalCallback", "TuneCheckpointCallback"]
+
+
+class RolloutProgressBar(ProgressBarCallback):
+    """SB3's progress bar (tqdm with rich), counting to the steps the run will make.
+
+    SB3's own bar counts to the ``total_timesteps`` asked, but the run goes on to the end of its
+    last rollout (:func:`train.train.timesteps_run`), past that total.
+
+    :param total: the env steps of this run (from the model's count at the start).
+    """
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        self.total = total
+
+    def _on_training_start(self) -> None:
+        # The bar SB3's callback makes (tqdm.rich's), with this total.
+        self.pbar = sb3_callbacks.tqdm(total=self.total)
 
 
 class TrackingEvalCallback(BaseCallback):

@@ -54,6 +54,7 @@ __all__ = [
     "load_config",
     "main",
     "prepare_run",
+    "timesteps_run",
     "train",
 ]
 
@@ -127,7 +128,9 @@ class TrainConfig:
 
     :param name: label of the run (default output directory ``runs/<name>_s<seed>``).
     :param algorithm: ``"sac"``, ``"td3"`` or ``"ppo"``.
-    :param timesteps: total env steps.
+    :param timesteps: total env steps. SB3 runs whole rollouts, so a run ends at the first whole
+        rollout at or past it (:func:`timesteps_run`; the progress bar counts to there): rollouts
+        of ``n_steps`` x ``n_envs`` steps for PPO, ``train_freq`` x ``n_envs`` for SAC and TD3.
     :param seed: seed of the model and of the training envs.
     :param n_envs: number of training envs.
     :param vec_env: how the training envs are stepped: ``"native"`` (default), all in one batch of
@@ -329,6 +332,36 @@ def _companion(checkpoint: Path, kind: str) -> Path | None:
     return path if path.is_file() else None
 
 
+def timesteps_run(model: BaseAlgorithm, timesteps: int) -> int:
+    """The step count at which ``model`` stops when it learns up to ``timesteps`` steps.
+
+    SB3 checks the count only between rollouts and runs every rollout whole: PPO's (on-policy)
+    have ``n_steps`` steps of each of ``n_envs`` envs, SAC's and TD3's (off-policy) ``train_freq``
+    steps of each env. The run goes on from ``model.num_timesteps`` up to the end of the first
+    rollout that reaches ``timesteps``. With ``train_freq`` counted in episodes, rollouts end with
+    episodes, at counts not known in advance: ``timesteps`` is returned then.
+
+    :param model: the model, with its training envs set.
+    :param timesteps: the total of the config (:attr:`TrainConfig.timesteps`).
+    """
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+
+    if isinstance(model, OnPolicyAlgorithm):
+        rollout = model.n_steps * model.n_envs
+    elif (
+        isinstance(model, OffPolicyAlgorithm)
+        and isinstance(model.train_freq, TrainFreq)
+        and model.train_freq.unit == TrainFrequencyUnit.STEP
+    ):
+        rollout = model.train_freq.frequency * model.n_envs
+    else:
+        return timesteps
+    rollouts = max(0, -(-(timesteps - model.num_timesteps) // rollout))  # rounded up
+    return model.num_timesteps + rollouts * rollout
+
+
 def check_output(out: str | Path, resume: str | Path | None) -> None:
     """Check that a fresh run does not mix with an earlier one in ``out``, and that ``resume`` exists.
 
@@ -410,7 +443,7 @@ def _learn(
 
     from agents.algorithms import make_model
     from agents.policy import make_training_envs, save_policy
-    from train.callbacks import TrackingEvalCallback
+    from train.callbacks import RolloutProgressBar, TrackingEvalCallback
 
     torch.set_num_threads(1)
     # On resume the training envs get fresh seeds, so that they do not replay the first episodes.
@@ -436,7 +469,7 @@ def _learn(
         buffer = _companion(Path(resume), "replay_buffer")  # type: ignore[arg-type]
         if buffer is not None and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(buffer)
-    callbacks = [
+    run_callbacks: list[BaseCallback] = [
         CheckpointCallback(
             save_freq=max(1, config.checkpoint.every // config.n_envs),
             save_path=str(out / "checkpoints"),
@@ -446,10 +479,12 @@ def _learn(
         TrackingEvalCallback(config, out),
         *callbacks,
     ]
+    if progress_bar:  # SB3's own bar counts to config.timesteps, short of the last rollout's end
+        run_callbacks.append(RolloutProgressBar(timesteps_run(model, config.timesteps) - model.num_timesteps))
     model.learn(
         total_timesteps=config.timesteps - model.num_timesteps,
-        callback=callbacks,
-        progress_bar=progress_bar,
+        callback=run_callbacks,
+        progress_bar=False,
         reset_num_timesteps=resume is None,
         tb_log_name=config.name,
     )
@@ -462,7 +497,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-train``; 0 on success, 2 on bad input (the message on stderr)."""
     parser = argparse.ArgumentParser(prog="mecanum-train", description=summary(__doc__))
     parser.add_argument("--config", required=True, help="YAML config, e.g. train/configs/residual_sac.yaml")
-    parser.add_argument("--timesteps", type=int, help="total env steps (replaces the config's)")
+    parser.add_argument(
+        "--timesteps",
+        type=int,
+        help="total env steps (replaces the config's); the run ends with a whole rollout, at or past it",
+    )
     parser.add_argument("--seed", type=int, help="seed (replaces the config's)")
     parser.add_argument("--out", help="output directory (default runs/<name>_s<seed>)")
     parser.add_argument("--resume", help="checkpoint zip to continue from (its step count continues)")
