@@ -184,3 +184,10 @@ def test_a_failed_trial_is_reported_by_the_line_that_names_its_exception() -> No
     )
     assert trial_error(wrapped) == "ValueError: action has NaN entries"
     assert trial_error(RuntimeError("")) == "RuntimeError"
+
+
+def test_an_options_file_that_is_not_yaml_is_refused_by_name(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("gamma: [1, 2\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml is not valid YAML"):
+        read_options(path)

@@ -116,7 +116,7 @@ def read_options(path: str | Path) -> dict[str, Any]:
 
     The values are checked by the controller when it is built (``baselines.make``).
 
-    :raises ValueError: no such file, or not a mapping with string keys.
+    :raises ValueError: no such file, YAML that does not parse, or not a mapping with string keys.
     :raises train.cli.MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
@@ -125,7 +125,10 @@ def read_options(path: str | Path) -> dict[str, Any]:
     require_extra("rl", f"reading {path}", ["yaml"])
     import yaml
 
-    values = yaml.safe_load(path.read_text())
+    try:
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path} is not valid YAML: {error}") from error
     if values is None:
         return {}
     if not isinstance(values, Mapping) or not all(isinstance(key, str) for key in values):
