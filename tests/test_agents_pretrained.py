@@ -15,7 +15,9 @@ import baselines
 import mecanum_gym
 import train
 from agents import load_policy
+from mecanum_gym.jit import host_cpu
 from train.evaluate import main as evaluate_main
+from train.policies import LEARNED_ROWS_NOTE
 
 PRETRAINED = Path(agents.__file__).resolve().parent / "pretrained" / "residual_ppo.zip"
 #: The agent of randomized_s2r: a residual with a reference shift on the tuned SMC of that preset.
@@ -69,10 +71,14 @@ def test_the_shipped_s2r_agent_shifts_the_reference_of_the_tuned_smc() -> None:
 
 
 @pytest.mark.parametrize("shipped", SHIPPED, ids=lambda path: path.stem)
-def test_mecanum_eval_scores_the_shipped_agent(tmp_path: Path, shipped: Path) -> None:
+def test_mecanum_eval_scores_the_shipped_agent(
+    tmp_path: Path, shipped: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     argv = ["--policy", "nnasmc", str(shipped), "--scenario", "paper", "--seeds", "0-1"]
     assert evaluate_main([*argv, "--duration", "2", "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.rstrip().endswith(LEARNED_ROWS_NOTE)
     summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["settings"]["machine"] == host_cpu()
     text = json.dumps(summary)
     assert str(shipped) in text and "nnasmc" in text
     with (tmp_path / "episodes.csv").open() as file:

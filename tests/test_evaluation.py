@@ -227,7 +227,7 @@ def test_mecanum_eval_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
     argv = ["--policy", "pid", "nnasmc", "--scenario", "paper", "randomized", "--seeds", "0-2"]
     assert evaluate_main([*argv, "--duration", "1", "--out", str(tmp_path)]) == 0
-    table = capsys.readouterr().out.strip().splitlines()
+    table = capsys.readouterr().out.strip().splitlines()  # no note on the CPU: no saved model
     assert len(table) == 2 + 4 and table[2].startswith("| pid | paper | 3 | 0 |")
     rows = read_csv(tmp_path / "episodes.csv")
     assert [(r["policy"], r["scenario"], r["seed"]) for r in rows] == [

@@ -34,6 +34,7 @@ from pathlib import Path
 
 from mecanum_gym.evaluation import check_seeds
 from mecanum_gym.interface import split_kwargs
+from mecanum_gym.jit import host_cpu
 from mecanum_gym.scenarios import PRESETS
 from train.cli import (
     MissingExtra,
@@ -44,7 +45,7 @@ from train.cli import (
     require_extra,
     scenario_spec,
 )
-from train.policies import evaluate_all, resolve_policy
+from train.policies import LEARNED_ROWS_NOTE, evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
 __all__ = ["main", "parse_seeds", "policy_help"]
@@ -141,9 +142,12 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": seeds,
         "env_kwargs": env_kwargs,
         "settle_time": args.settle_time,
+        "machine": host_cpu(),
     }
     write_summary_json(args.out / "summary.json", results, settings)
     print(markdown_table(results))
+    if any(policy.learned for policy in policies):
+        print(f"\n{LEARNED_ROWS_NOTE}")
     return 0
 
 

@@ -21,7 +21,23 @@ from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
 from train.cli import require_extra
 from train.reporting import Results
 
-__all__ = ["NamedPolicy", "evaluate_all", "load_learned_policy", "resolve_policy", "scripted_policy"]
+__all__ = [
+    "LEARNED_ROWS_NOTE",
+    "NamedPolicy",
+    "evaluate_all",
+    "load_learned_policy",
+    "resolve_policy",
+    "scripted_policy",
+]
+
+#: What a table with rows of saved models says of them. torch's matrix products (MKL on x86) take
+#: the code path of the CPU's vector extensions, and the closed loop grows the rounding: the same
+#: model and seeds on an AVX-512 Intel Xeon and an AVX2 AMD EPYC gave figures up to 5 % apart
+#: (scripted controllers: the same printed digits).
+LEARNED_ROWS_NOTE = (
+    "Rows of saved models depend on the CPU (torch's kernels pick their code path by its vector "
+    "extensions): between two x86 CPUs they moved by up to 5 %; scripted rows kept their digits."
+)
 
 #: The modules of the ``rl`` extra that loading a saved model needs.
 _MODEL_MODULES = ("torch", "stable_baselines3")
@@ -33,10 +49,12 @@ class NamedPolicy:
 
     :param label: the controller name or the model path, as given.
     :param factory: builds the policy for the evaluation's env.
+    :param learned: a saved model (its figures depend on the CPU: :data:`LEARNED_ROWS_NOTE`).
     """
 
     label: str
     factory: PolicyFactory
+    learned: bool = False
 
 
 def scripted_policy(name: str, env: ControlInterface, **options: Any) -> Policy:
@@ -94,7 +112,7 @@ def resolve_policy(spec: str) -> NamedPolicy:
         return NamedPolicy(spec, tuned)
     if Path(spec).is_file():
         require_extra("rl", f"loading {spec}", _MODEL_MODULES)
-        return NamedPolicy(spec, partial(load_learned_policy, spec))
+        return NamedPolicy(spec, partial(load_learned_policy, spec), learned=True)
     raise ValueError(
         f"unknown policy {spec!r}: neither a controller ({', '.join(CONTROLLERS)}) nor a model file"
     )
