@@ -19,6 +19,7 @@ import time
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 import mecanum_gym
@@ -179,6 +180,7 @@ def vector_env(
                 f"{rate / 1e6:.2f}M/s",
                 rate >= 2e6,
             )
+            serial_parts(report, n, seconds)
 
 
 def compare_scenarios(
@@ -237,3 +239,66 @@ def without_jit(report: Report, repeats: int, seconds: float) -> None:
             report.line(f"{label}, {jit} kernel (subprocess)", rates[jit].format(unit))
         ratio = rates["compiled"].median / rates["pure Python"].median
         report.line(f"{label}: ratio compiled / pure Python", f"{ratio:.0f}x (medians)")
+
+
+class _Stopwatch:
+    """Wraps a callable and adds the seconds of each call to ``total``."""
+
+    def __init__(self, run: Any) -> None:
+        self.run, self.total = run, 0.0
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return self.run(*args, **kwargs)
+        finally:
+            self.total += time.perf_counter() - start
+
+
+def step_parts(num_envs: int, seconds: float, threads: int) -> dict[str, float]:
+    """Milliseconds per step of the native vector env's parts, in the sustained regime under random
+    actions, with the kernel on ``threads`` threads (subprocess entry point).
+
+    ``kernel`` is the compiled step of every robot (its only parallel part), ``infos`` the fresh
+    copies of ``info``, ``episode starts`` the draws and rows of the robots restarted, ``step`` all
+    of ``env.step``; the rest of it is the action checks and the copies of the observation and reward.
+    """
+    numba.set_num_threads(threads)
+    loop = VectorLoop(num_envs, "vector_entry_point", seconds, warmup=SUSTAINED_WARMUP)
+    env = loop.env.unwrapped
+    parts = {
+        "kernel": _Stopwatch(env.sim.step),
+        "infos": _Stopwatch(env._infos),
+        "episode starts": _Stopwatch(env._load),
+    }
+    env.sim.step, env._infos, env._load = parts["kernel"], parts["infos"], parts["episode starts"]
+    elapsed = loop._run(loop.steps)
+    out = {name: 1e3 * watch.total / loop.steps for name, watch in parts.items()}
+    out["step"] = 1e3 * elapsed / loop.steps
+    return out
+
+
+def serial_parts(report: Report, num_envs: int, seconds: float) -> None:
+    """Where a step's time goes at ``num_envs`` robots, with the kernel on one thread and on all,
+    each in a fresh process: what runs serially (infos, episode starts, the rest) against the
+    kernel, and how much the kernel gains from the threads.
+    """
+    runs = {
+        threads: run_child(
+            "env_throughput", "step_parts", {"num_envs": num_envs, "seconds": seconds, "threads": threads}
+        )
+        for threads in (1, numba.config.NUMBA_NUM_THREADS)
+    }
+    for threads, parts in runs.items():
+        rest = parts["step"] - parts["kernel"] - parts["infos"] - parts["episode starts"]
+        report.line(
+            f"step at N = {num_envs}, kernel on {threads} thread(s), ms",
+            f"{parts['step']:.2f}: kernel {parts['kernel']:.2f}, infos {parts['infos']:.2f}, "
+            f"episode starts {parts['episode starts']:.2f}, rest {rest:.2f}",
+        )
+    one, many = runs[1], runs[numba.config.NUMBA_NUM_THREADS]
+    serial = many["step"] - many["kernel"]
+    report.line(
+        f"kernel speed-up on {numba.config.NUMBA_NUM_THREADS} threads; serial share of a step",
+        f"{one['kernel'] / many['kernel']:.2f}x; {serial / many['step']:.0%} ({serial:.2f} ms)",
+    )
