@@ -30,8 +30,12 @@ rounding perturbation passes them.
 
 **Same machine, bit for bit.** ``MECANUM_EXACT_TRACES=1 pytest tests/test_reference_traces.py``
 compares every array bit for bit instead: it holds on the machine that recorded the traces (the
-file keeps its CPU and flags under ``meta/``). ``python tests/test_reference_traces.py`` records
-them all again, spreads included (only ever from a commit whose rollouts are known to be right).
+file keeps its CPU and flags under ``meta/``).
+
+``python tests/test_reference_traces.py --margins`` prints, per trace, the largest share of its
+bound that this machine's rollout uses and that a 1e-8 change of the mass uses (above 1 fails).
+``python tests/test_reference_traces.py`` records them all again, spreads included (only ever
+from a commit whose rollouts are known to be right).
 """
 
 from __future__ import annotations
@@ -202,6 +206,26 @@ def horizon(expected: Trace, spreads: Trace) -> int:
     return length
 
 
+def bound_used(value: NDArray[Any], ref: NDArray[Any], spread: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``|value - ref|`` over its bound, elementwise: :data:`SAFETY` times the running maximum of the
+    record's ``spread``, plus two ulps of the value and 8 float64 ulps of the quantity's scale.
+    """
+    ref64 = ref.astype(np.float64)
+    scale = np.abs(ref64).max(initial=0.0)
+    bound = SAFETY * np.maximum.accumulate(spread) + 8 * np.finfo(np.float64).eps * scale
+    bound = bound.reshape((len(ref),) + (1,) * (ref.ndim - 1)) + 2 * np.spacing(np.abs(ref)).astype(
+        np.float64
+    )
+    return np.abs(value.astype(np.float64) - ref64) / bound
+
+
+def largest_bound_used(trace: Trace, expected: Trace, spreads: Trace) -> float:
+    """The largest :func:`bound_used` of any float quantity of ``trace`` within the horizon."""
+    n = horizon(expected, spreads)
+    return max(float(bound_used(trace[key][:n], ref[:n], spreads[key][:n]).max()) for key, ref in
+               expected.items() if ref.dtype.kind == "f")  # fmt: skip
+
+
 def mismatches(trace: Trace, expected: Trace, spreads: Trace, exact: bool = False) -> list[str]:
     """What of ``trace`` disagrees with the recorded ``expected``, within its horizon (bit for bit
     over all of it if ``exact``); empty if nothing does.
@@ -224,14 +248,13 @@ def mismatches(trace: Trace, expected: Trace, spreads: Trace, exact: bool = Fals
             if not np.array_equal(value, ref):
                 found.append(f"{key}: first differs at record {np.flatnonzero(value != ref)[0]}")
             continue
-        scale = np.abs(ref.astype(np.float64)).max(initial=0.0)
-        bound = SAFETY * np.maximum.accumulate(spreads[key][:n]) + 8 * np.finfo(np.float64).eps * scale
-        bound = bound.reshape((n,) + (1,) * (ref.ndim - 1)) + 2 * np.spacing(np.abs(ref)).astype(np.float64)
-        excess = np.abs(value.astype(np.float64) - ref.astype(np.float64)) - bound
-        if (excess > 0).any():
-            record = int(np.flatnonzero((excess > 0).reshape(n, -1).any(axis=1))[0])
+        used = bound_used(value, ref, spreads[key][:n])
+        if (used > 1).any():
+            record = int(np.flatnonzero((used > 1).reshape(n, -1).any(axis=1))[0])
             worst = np.abs(value.astype(np.float64) - ref)[record].max()
-            found.append(f"{key}: record {record} off by {worst:.3g}, bound {bound[record].max():.3g}")
+            found.append(
+                f"{key}: record {record} off by {worst:.3g}, {used[record].max():.3g} times the bound"
+            )
     return found
 
 
@@ -326,7 +349,31 @@ def test_the_exact_mode_refuses_a_one_ulp_change(recorded: dict) -> None:
     assert mismatches(nudged, expected, spreads) == []
 
 
-if __name__ == "__main__":
+def margins() -> None:
+    """Print, per trace, the largest share of its bound that this machine's rollout uses, and that a
+    rollout with the nominal mass changed by :data:`MASS_CHANGE` uses (above 1 fails).
+    """
+    with np.load(TRACES) as data:
+        recorded = dict(data)
+    print(f"recorded on {recorded['meta/cpu']}; run on {host_cpu()}")
+    for prefix in PREFIXES:
+        expected, spreads = recorded_case(recorded, prefix)
+        name = prefix.split("/")[1] if prefix.startswith("vector/") else prefix.split("/")[0]
+        base = VECTOR_SCENARIOS[name] if prefix.startswith("vector/") else name
+        robot = nominal_mass_changed(base if isinstance(base, str) else base["base"])
+        if prefix.startswith("vector/"):
+            here, changed = vector_trace(name), vector_trace(name, robot=robot)
+        else:
+            seed = int(prefix.split("/")[1])
+            here, changed = single_trace(name, seed), single_trace(name, seed, robot=robot)
+        print(
+            f"{prefix:28s} this machine {largest_bound_used(here, expected, spreads):8.3g} of the bound; "
+            f"mass x (1 + 1e-8) {largest_bound_used(changed, expected, spreads):8.3g}"
+        )
+
+
+def record() -> None:
+    """Record every trace and its spread again."""
     traces: dict[str, Any] = {"meta/cpu": np.array(host_cpu())}
     for name in sorted(VECTOR_SCENARIOS):
         traces |= {f"vector/{name}/{k}": v for k, v in record_case(partial(vector_trace, name)).items()}
@@ -336,3 +383,10 @@ if __name__ == "__main__":
     reaches = {prefix: horizon(*recorded_case(traces, prefix)) for prefix in PREFIXES}
     print(f"wrote {TRACES} ({TRACES.stat().st_size / 1e3:.0f} kB) on {traces['meta/cpu']}", file=sys.stderr)
     print(f"records compared per trace: {reaches}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--margins"]:
+        margins()
+    else:
+        record()
