@@ -302,9 +302,11 @@ def cli_reference(_: str | None = None) -> str:
         ]
         usage = parser.format_usage().strip().removeprefix("usage: ")
         description = (parser.description or "").strip().split("\n\n")[0].replace("\n", " ")
+        epilog = f"\n\n```text\n{parser.epilog.rstrip()}\n```" if parser.epilog else ""
         sections.append(
             f"## `{command}`\n\n{description}\n\n```text\n{usage}\n```\n\n"
             + _table(["argument", "default", "meaning"], rows)
+            + epilog
         )
     return "\n\n".join(sections)
 
