@@ -359,6 +359,14 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
     return render(markdown)
 
 
+HTML_ROLE = re.compile(r":(?:mod|class|func|data|meth|attr|exc|obj):<code>(~[\w.]*\.)?")
+
+
+def on_page_content(html: str, page: Any, config: Any, files: Any) -> str:
+    """Drop the Sphinx roles of the docstrings, as Sphinx shows them (``~a.B`` as ``B``)."""
+    return HTML_ROLE.sub("<code>", html)
+
+
 def on_files(files: Any, config: Any) -> Any:
     """Serve the figures of ``benchmarks/results`` at their paths in the repository."""
     from mkdocs.structure.files import File
