@@ -364,3 +364,10 @@ def test_a_wrong_command_is_caught() -> None:
     wrong = Snippet(ROOT / "README.md", 1, "python", "print(1)", expected=["2"])
     with pytest.raises(AssertionError, match="not the quoted"):
         check_output(wrong, "1\n")
+
+
+def test_the_readme_links_to_pages_that_exist() -> None:
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", (ROOT / "README.md").read_text())
+    assert any(link.startswith("docs/") for link in links)
+    missing = [link for link in links if "://" not in link and not (ROOT / link).exists()]
+    assert not missing, missing
