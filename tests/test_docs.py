@@ -301,7 +301,9 @@ def check_command(words: list[str]) -> None:
         assert args[:1] == ["-m"] and len(args) >= 2, f"{words}: expected python3 -m MODULE"
         module, args = args[1], args[2:]
         if module.startswith("benchmarks.") or module.startswith("rl_zoo3."):
-            assert module.startswith("rl_zoo3.") or importlib.util.find_spec(module), f"{words}: no module"
+            # benchmarks is no package of the install: a module of the repository's folder
+            path = ROOT / (module.replace(".", "/") + ".py")
+            assert module.startswith("rl_zoo3.") or path.is_file(), f"{words}: no module {module}"
             return
     else:
         assert program in CONSOLE_SCRIPTS, f"{words}: not a command of this project"
