@@ -2,7 +2,7 @@
 
 SB3 does not train on a Gymnasium ``VectorEnv``. Its ``DummyVecEnv`` over N single envs steps the
 robots one after the other in Python; :class:`NativeVecEnv` hands SB3 the compiled batch of
-:class:`mecanum_gym.vector_env.MecanumTrackVectorEnv` instead and gives, step for step and bit for
+:class:`mecanum_gym.envs.vector_env.MecanumTrackVectorEnv` instead and gives, step for step and bit for
 bit, what ``DummyVecEnv`` over N single envs with the same seeds gives:
 
 - ``step_wait`` returns ``(obs, rewards, dones, infos)`` with float32 rewards and a list of one
@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from mecanum_gym import MAX_EPISODE_STEPS
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
 __all__ = ["NativeVecEnv", "make_native_vec_env"]
 
 
 class NativeVecEnv(VecEnv):
-    """SB3 ``VecEnv`` over a :class:`~mecanum_gym.vector_env.MecanumTrackVectorEnv`.
+    """SB3 ``VecEnv`` over a :class:`~mecanum_gym.envs.vector_env.MecanumTrackVectorEnv`.
 
     :param venv: the native vector env, e.g. ``gymnasium.make_vec("MecanumTrack-v0", num_envs=8)``.
     :param physical_info: copy the physical ``info`` entries (time, pose, reference, wheel_speeds,

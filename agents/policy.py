@@ -44,9 +44,9 @@ from agents.residual import (
 from agents.residual_vec import residual_vec_env
 from agents.training_reward import TrackingReward
 from mecanum_gym import ENV_ID
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.interface import split_kwargs
-from mecanum_gym.observation import OBS_SIZE
+from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.observation import OBS_SIZE
 from mecanum_gym.specs import check_fields
 
 __all__ = [

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from agents.history import ACTION_SIZE, ObservationHistory
 from agents.training_reward import TrackingReward
-from mecanum_gym.evaluation import Policy
+from mecanum_gym.evaluation.episodes import Policy
 from mecanum_gym.specs import check_real
 
 __all__ = [

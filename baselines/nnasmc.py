@@ -59,7 +59,7 @@ from baselines.filters import FilteredDifference
 from baselines.options import Option, choice, count, flag, gain, number, optional_number
 from baselines.rbf import RBFNetwork
 from baselines.smc import SMCPolicy
-from mecanum_gym.observation import DecodedObservation
+from mecanum_gym.envs.observation import DecodedObservation
 
 __all__ = ["NNASMCPolicy"]
 

@@ -39,8 +39,8 @@ from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory, apply_matrix, sum_last
 from baselines.options import Option, gain
-from mecanum_gym.observation import DecodedObservation
-from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inverse_kinematics_matrix
+from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.scenario.robot import RobotParams, forward_kinematics_matrix, inverse_kinematics_matrix
 
 __all__ = ["OUTER_LOOP_OPTIONS", "KinematicOuterLoop"]
 

@@ -32,8 +32,8 @@ from baselines.filters import FilteredDifference
 from baselines.options import Option, flag, gain, number
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
-from mecanum_gym.observation import DecodedObservation
-from mecanum_gym.robot import inertia_matrix
+from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.scenario.robot import inertia_matrix
 
 __all__ = ["PIDPolicy"]
 

@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory
 from baselines.options import Option, flag, resolve_options
-from mecanum_gym.observation import OBS_SIZE, DecodedObservation, decode
-from mecanum_gym.robot import RobotParams
+from mecanum_gym.envs.observation import OBS_SIZE, DecodedObservation, decode
+from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.specs import check_real
 
 __all__ = ["ANTI_WINDUP_OPTION", "ControlContext", "ScriptedPolicy", "control_context"]
@@ -62,7 +62,7 @@ def control_context(env: Any) -> ControlContext:
     unwrapped one.
 
     :raises ValueError: the env is not a MecanumTrack env, or its observations are not the
-        15-entry layout of ``mecanum_gym.observation``.
+        15-entry layout of ``mecanum_gym.envs.observation``.
     """
     base = getattr(env, "unwrapped", env)
     missing = [

@@ -13,7 +13,7 @@ reaching law ``sdot = -lambda1 s - lambda2 sgn(s)`` (15) gives eq. (17):
 
     u = M0 (lambda1 s + lambda2 sgn(s) + Lambda (qdot_d - qdot) + qddot_d + H0 qdot).
 
-``M0`` is the energy-consistent inertia matrix of :func:`mecanum_gym.robot.inertia_matrix` and
+``M0`` is the energy-consistent inertia matrix of :func:`mecanum_gym.scenario.robot.inertia_matrix` and
 ``D0 = D I`` the nominal viscous friction. The gains are the paper's, on all four wheels:
 ``lambda1 = 15``, ``lambda2 = 10``, ``Lambda = 10`` (each a number or four numbers). ``sgn`` is
 the unit vector ``s / ||s||`` of eq. (16) by default (see :mod:`baselines.switching`).
@@ -36,8 +36,8 @@ from baselines.options import Option, choice, gain, number
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from baselines.switching import SWITCHING_FUNCTIONS, switching_function
-from mecanum_gym.observation import DecodedObservation
-from mecanum_gym.robot import inertia_matrix
+from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.scenario.robot import inertia_matrix
 
 __all__ = ["SLIDING_MODE_OPTIONS", "SMCPolicy"]
 

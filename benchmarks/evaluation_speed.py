@@ -1,6 +1,6 @@
 """Wall time of the batched evaluation: PID, SMC and NNASMC on ``paper``, 100 seeds each.
 
-Each call of ``mecanum_gym.evaluation.evaluate`` runs the episodes side by side in the native
+Each call of ``mecanum_gym.evaluation.episodes.evaluate`` runs the episodes side by side in the native
 vector env and computes the metrics. Timed twice: end to end in a fresh process (imports, cached
 kernel, three evaluations), and within this process after a warm-up.
 """
@@ -12,7 +12,7 @@ from functools import partial
 
 import baselines
 from benchmarks.timing import Report, Sample, run_child, timed
-from mecanum_gym.evaluation import evaluate
+from mecanum_gym.evaluation.episodes import evaluate
 
 SCENARIO = "paper"
 

@@ -16,9 +16,9 @@ import gymnasium as gym
 import numpy as np
 
 import mecanum_gym
-import mecanum_gym.vector_env
+import mecanum_gym.envs.vector_env
 from benchmarks.timing import Report, run_child, si
-from mecanum_gym.kernel import PARALLEL_MIN_ROWS
+from mecanum_gym.physics.kernel import PARALLEL_MIN_ROWS
 
 STEPS = 20
 
@@ -32,7 +32,7 @@ def peak_rss(num_envs: int) -> dict[str, float]:
     array_bytes = 0.0
     if num_envs:
         env = gym.make_vec(mecanum_gym.ENV_ID, num_envs=num_envs)
-        assert isinstance(env, mecanum_gym.vector_env.MecanumTrackVectorEnv)
+        assert isinstance(env, mecanum_gym.envs.vector_env.MecanumTrackVectorEnv)
         env.reset(seed=0)
         actions = np.random.default_rng(0).uniform(-1.0, 1.0, size=(num_envs, 4)).astype(np.float32)
         for _ in range(STEPS):

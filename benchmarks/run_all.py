@@ -38,7 +38,7 @@ from benchmarks import (
     traction,
 )
 from benchmarks.timing import Report
-from mecanum_gym.jit import host_cpu
+from mecanum_gym.physics.jit import host_cpu
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ def first_steps() -> dict[str, float]:
     import numpy as np
 
     import mecanum_gym
-    from mecanum_gym.kernel import PARALLEL_MIN_ROWS
+    from mecanum_gym.physics.kernel import PARALLEL_MIN_ROWS
 
     imported = time.perf_counter()
     env = gym.make(mecanum_gym.ENV_ID)

@@ -28,10 +28,10 @@ import numpy as np
 import baselines
 from benchmarks.env_throughput import compare_scenarios
 from benchmarks.timing import Report
-from mecanum_gym import layout
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.physics import layout
+from mecanum_gym.scenario.presets import make_scenario
 
 SUBSTEPS = (1, 2, 3, 4, 8, 16)
 REFERENCE_SUBSTEPS = 1024

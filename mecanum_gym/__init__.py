@@ -3,6 +3,12 @@
 ``import mecanum_gym`` registers ``MecanumTrack-v0`` (single env, with a native vector twin for
 ``gymnasium.make_vec``). The simulator and its compiled kernel load on first use, so the import
 stays light.
+
+The package is layered by concern: :mod:`mecanum_gym.physics` (the compiled kernel and the layout
+of its arrays), :mod:`mecanum_gym.scenario` (what is simulated, as plain data),
+:mod:`mecanum_gym.envs` (the Gymnasium envs) and :mod:`mecanum_gym.evaluation` (metrics and the
+seed-paired evaluation); each imports only those before it. :mod:`mecanum_gym.specs` checks the
+plain data of all of them.
 """
 
 from __future__ import annotations
@@ -24,25 +30,28 @@ MAX_EPISODE_STEPS = 3000
 if ENV_ID not in registry:
     register(
         id=ENV_ID,
-        entry_point="mecanum_gym.env:MecanumTrackEnv",
-        vector_entry_point="mecanum_gym.vector_env:MecanumTrackVectorEnv",
+        entry_point="mecanum_gym.envs.env:MecanumTrackEnv",
+        vector_entry_point="mecanum_gym.envs.vector_env:MecanumTrackVectorEnv",
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 
 _LAZY = {
-    "MecanumTrackEnv": "mecanum_gym.env",
-    "MecanumTrackVectorEnv": "mecanum_gym.vector_env",
-    "RobotParams": "mecanum_gym.robot",
-    "Scenario": "mecanum_gym.scenarios",
-    "PRESETS": "mecanum_gym.scenarios",
-    "make_scenario": "mecanum_gym.scenarios",
-    "SimulationConfig": "mecanum_gym.simulator",
-    "episode_metrics": "mecanum_gym.metrics",
-    "aggregate_metrics": "mecanum_gym.metrics",
-    "EpisodeRecorder": "mecanum_gym.metrics",
-    "batch_metrics": "mecanum_gym.metrics",
-    "evaluate": "mecanum_gym.evaluation",
-    "EvaluationResult": "mecanum_gym.evaluation",
+    "ACTION_SIZE": "mecanum_gym.physics.layout",
+    "NUM_WHEELS": "mecanum_gym.physics.layout",
+    "OBS_SIZE": "mecanum_gym.physics.layout",
+    "MecanumTrackEnv": "mecanum_gym.envs.env",
+    "MecanumTrackVectorEnv": "mecanum_gym.envs.vector_env",
+    "RobotParams": "mecanum_gym.scenario.robot",
+    "Scenario": "mecanum_gym.scenario.scenarios",
+    "PRESETS": "mecanum_gym.scenario.presets",
+    "make_scenario": "mecanum_gym.scenario.presets",
+    "SimulationConfig": "mecanum_gym.envs.simulator",
+    "episode_metrics": "mecanum_gym.evaluation.metrics",
+    "aggregate_metrics": "mecanum_gym.evaluation.metrics",
+    "EpisodeRecorder": "mecanum_gym.evaluation.metrics",
+    "batch_metrics": "mecanum_gym.evaluation.metrics",
+    "evaluate": "mecanum_gym.evaluation.episodes",
+    "EvaluationResult": "mecanum_gym.evaluation.episodes",
 }
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", *_LAZY]

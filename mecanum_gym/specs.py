@@ -14,12 +14,26 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-__all__ = ["Named", "Range", "build", "check_fields", "check_real", "check_value", "draw", "to_spec"]
+__all__ = [
+    "Named",
+    "Range",
+    "build",
+    "check_effect",
+    "check_fields",
+    "check_real",
+    "check_value",
+    "draw",
+    "make_from",
+    "plain_data",
+    "sample_ranges",
+    "to_spec",
+]
 
 Range = tuple[float, float]
 """A ``(low, high)`` pair drawn uniformly at each reset."""
 
 T = TypeVar("T", bound="Named")
+D = TypeVar("D")
 
 
 class Named:
@@ -130,3 +144,49 @@ def to_spec(obj: Named) -> dict[str, Any]:
         value = getattr(obj, field.name)
         out[field.name] = list(value) if isinstance(value, tuple) else value
     return out
+
+
+def check_effect(obj: Any, where: str, optional: str) -> None:
+    """Validate each field of ``obj``: a finite number >= 0 or a range; ``optional`` is None or > 0."""
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{where}.{f.name}"
+        if value is None and f.name == optional:
+            continue
+        value = check_value(value, name)
+        low, high = value if isinstance(value, tuple) else (value, value)
+        if not math.isfinite(high):
+            raise ValueError(f"{name} must be finite, got {getattr(obj, f.name)!r}")
+        if f.name == optional and low <= 0.0:
+            raise ValueError(f"{name} must be > 0, got {getattr(obj, f.name)!r}")
+        object.__setattr__(obj, f.name, value)
+
+
+def sample_ranges(obj: D, rng: np.random.Generator) -> D:
+    """A copy of the dataclass ``obj`` with every range drawn from ``rng``, in field order.
+
+    ``obj`` itself if it has no range; ``None`` fields stay ``None``.
+    """
+    values = {f.name: getattr(obj, f.name) for f in fields(obj)}  # type: ignore[arg-type]
+    if not any(isinstance(v, tuple) for v in values.values()):
+        return obj
+    drawn: dict[str, Any] = {k: v if v is None else draw(v, rng) for k, v in values.items()}
+    return type(obj)(**drawn)
+
+
+def plain_data(obj: Any) -> dict[str, Any]:
+    """The fields of the dataclass ``obj`` as a dict, ranges as lists (for YAML and JSON)."""
+    return {f.name: (list(v) if isinstance(v := getattr(obj, f.name), tuple) else v) for f in fields(obj)}
+
+
+def make_from(cls: type[D], spec: Any, where: str) -> D:
+    """An instance of the dataclass ``cls`` from ``None`` (its defaults), a mapping of fields or an instance.
+
+    :param where: what ``spec`` describes, for the messages.
+    :raises ValueError: not a mapping, an unknown field or an invalid value.
+    """
+    if spec is None:
+        return cls()
+    if isinstance(spec, cls):
+        return spec
+    return cls(**check_fields(cls, spec, where))

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.metrics import EpisodeRecorder
-from mecanum_gym.observation import decode
-from mecanum_gym.robot import inverse_kinematics_matrix
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.observation import decode
+from mecanum_gym.evaluation.metrics import EpisodeRecorder
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
 
 # pygame's windows open on SDL's dummy video driver: a display for the tests of render_mode="human".
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from mecanum_gym.robot import RobotParams
+from mecanum_gym.scenario.robot import RobotParams
 
 GRAVITY = 9.81
 WHEEL_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])

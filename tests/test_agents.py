@@ -29,7 +29,7 @@ from agents import (
 )
 from agents.actor import actor_layers, run_layers
 from agents.residual import extended_observation_space
-from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
 
 
 class ConstantPolicy:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mecanum_gym  # noqa: F401
-from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
 
 
 @pytest.fixture
@@ -42,7 +42,7 @@ def test_bad_actions_raise_and_leave_the_state_unchanged(
 
 @pytest.mark.parametrize("dtype", ["<U1", "complex128", "bool", "timedelta64[s]", "object"])
 def test_the_single_and_the_vector_env_refuse_the_same_non_real_actions(dtype: str) -> None:
-    from mecanum_gym.vector_env import MecanumTrackVectorEnv
+    from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
     single = MecanumTrackEnv()
     single.reset(seed=0)

@@ -14,8 +14,8 @@ from baselines.batch import BatchMemory
 from baselines.filters import FilteredDifference
 from baselines.rbf import RBFNetwork
 from baselines.switching import switching_function
-from mecanum_gym.observation import OBS_SIZE, WHEEL_SPEED_SCALE, decode
-from mecanum_gym.robot import (
+from mecanum_gym.envs.observation import OBS_SIZE, WHEEL_SPEED_SCALE, decode
+from mecanum_gym.scenario.robot import (
     RobotParams,
     body_to_world,
     forward_kinematics_matrix,

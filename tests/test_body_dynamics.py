@@ -20,14 +20,14 @@ from reference_models import (
 )
 from scipy.integrate import solve_ivp
 
-from mecanum_gym import layout
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.robot import RobotParams, inverse_kinematics_matrix
-from mecanum_gym.robot import kinetic_energy as paper_kinetic_energy
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
-from mecanum_gym.traction import Traction, normal_loads
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.physics import layout
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import RobotParams, inverse_kinematics_matrix
+from mecanum_gym.scenario.robot import kinetic_energy as paper_kinetic_energy
+from mecanum_gym.scenario.traction import Traction, normal_loads
 
 LIMIT = 30.0
 PERIOD = 0.01
@@ -415,7 +415,7 @@ def test_normal_loads_are_the_static_shares_of_the_weight() -> None:
 
 
 def test_the_contact_solve_finds_the_one_solution_from_any_first_guess() -> None:
-    from mecanum_gym.body_dynamics import (
+    from mecanum_gym.physics.traction import (
         CONTACT_FORCE,
         CONTACT_SLIP,
         CONTACT_TARGET,

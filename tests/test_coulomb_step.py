@@ -1,6 +1,6 @@
 """The dry-friction step against an independent solution of its problem, and its descent's bits.
 
-:func:`~mecanum_gym.actuator.coulomb_step` minimises ``(w - w*)^T M (w - w*) / 2 + t sum_j |w_j|``.
+:func:`~mecanum_gym.physics.actuator.coulomb_step` minimises ``(w - w*)^T M (w - w*) / 2 + t sum_j |w_j|``.
 The minimiser is unique (``M`` is positive definite) and is the one point that meets the optimality
 conditions; here it is found by trying every pattern of stopped wheels and directions (81) with
 numpy's solver. Python's float arithmetic is IEEE double with no contraction, as the kernel's
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from mecanum_gym import layout
-from mecanum_gym.actuator import COULOMB_SWEEPS_PER_SOLVE, _solve_active_set, coulomb_step
-from mecanum_gym.robot import RobotParams, inertia_matrix
+from mecanum_gym.physics import layout
+from mecanum_gym.physics.actuator import COULOMB_SWEEPS_PER_SOLVE, _solve_active_set, coulomb_step
+from mecanum_gym.scenario.robot import RobotParams, inertia_matrix
 
 H = 0.01
 

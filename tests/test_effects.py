@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mecanum_gym import layout
-from mecanum_gym.actuator import actuator_derivative
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.observation import WHEEL_SPEED_SCALE
-from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix, kinetic_energy
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.observation import WHEEL_SPEED_SCALE
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.physics import layout
+from mecanum_gym.physics.actuator import actuator_derivative
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import RobotParams, forward_kinematics_matrix, inertia_matrix, kinetic_energy
 
 DT = 0.01
 RIGID = layout.S_POSE + 3

@@ -12,9 +12,9 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mecanum_gym
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.observation import OBSERVATION_NAMES, decode
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.observation import OBSERVATION_NAMES, decode
+from mecanum_gym.envs.simulator import SimulationConfig
 
 
 def rollout(env: gym.Env, seed: int, steps: int = 200) -> list:

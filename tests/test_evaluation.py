@@ -13,12 +13,12 @@ import pytest
 from conftest import record_episode
 from numpy.typing import NDArray
 
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.evaluation import check_seeds, evaluate
-from mecanum_gym.interface import ControlInterface
-from mecanum_gym.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
-from mecanum_gym.observation import decode
-from mecanum_gym.robot import inverse_kinematics_matrix
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.envs.observation import decode
+from mecanum_gym.evaluation.episodes import check_seeds, evaluate
+from mecanum_gym.evaluation.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
 from train.evaluate import main as evaluate_main
 from train.evaluate import parse_seeds
 

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import mecanum_gym
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
 N = 4
 

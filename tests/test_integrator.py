@@ -6,11 +6,11 @@ from conftest import closed_loop_poses
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.layout import S_POSE
-from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_matrix, kinetic_energy
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.physics.layout import S_POSE
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import RobotParams, forward_kinematics_matrix, inertia_matrix, kinetic_energy
 
 #: Wheel speeds and pose, the state of the rigid robot.
 RIGID = S_POSE + 3

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 import pytest
 
-from mecanum_gym.jit import borrowed
+from mecanum_gym.physics.jit import borrowed
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mecanum_gym"
 
@@ -23,22 +23,36 @@ SCRIPT = """
 import warnings
 warnings.simplefilter("always")
 import numpy as np
-import mecanum_gym.kernel as kernel
+import mecanum_gym.physics.kernel as kernel
 print(kernel.__file__)
-from mecanum_gym.signals import counter_normal
+from mecanum_gym.physics.noise import counter_normal
 print(counter_normal(np.uint64(1), np.int64(2), np.int64(3)))
 """
 
 
+def package_folders(package: Path) -> list[Path]:
+    """The package's folder and those of its subpackages."""
+    return [package, *(path.parent for path in package.glob("*/__init__.py"))]
+
+
 def read_only_install(root: Path) -> Path:
-    """A copy of the package that nothing can be written into, not even by root: its folder and
-    files lose their write permission, and ``__pycache__`` is taken by a plain file."""
+    """A copy of the package that nothing can be written into, not even by root: its folders and
+    files lose their write permission, and each ``__pycache__`` is taken by a plain file."""
     site = root / "site"
-    shutil.copytree(PACKAGE, site / "mecanum_gym", ignore=shutil.ignore_patterns("__pycache__"))
-    (site / "mecanum_gym" / "__pycache__").write_text("")
-    for path in [site / "mecanum_gym", *(site / "mecanum_gym").iterdir()]:
-        path.chmod(0o555 if path.is_dir() else 0o444)
+    package = site / "mecanum_gym"
+    shutil.copytree(PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
+    for folder in package_folders(package):
+        (folder / "__pycache__").write_text("")
+        for path in [*folder.iterdir(), folder]:
+            path.chmod(0o555 if path.is_dir() else 0o444)
     return site
+
+
+def make_writable(site: Path) -> None:
+    """Undo :func:`read_only_install`'s permissions (so that pytest can remove the copy)."""
+    for folder in package_folders(site / "mecanum_gym"):
+        for path in [folder, *folder.iterdir()]:
+            path.chmod(0o755)
 
 
 def run(site: Path, home: Path, cache: Path | None) -> subprocess.CompletedProcess[str]:
@@ -76,12 +90,11 @@ def test_no_writable_cache_folder_compiles_without_cache_and_warns_once(tmp_path
         assert cached.stdout.splitlines()[1] == result.stdout.splitlines()[1]
         assert list(cache.rglob("*.nbi"))
     finally:
-        for path in [site / "mecanum_gym", *(site / "mecanum_gym").iterdir()]:
-            path.chmod(0o755)
+        make_writable(site)
 
 
 INNER = """
-from mecanum_gym.jit import njit
+from mecanum_gym.physics.jit import njit
 
 
 @njit(inline="always")
@@ -89,8 +102,8 @@ def inner() -> float:
     return {value}
 """
 OUTER = """
-from mecanum_gym.jit import njit
-from mecanum_gym.probe_inner import inner
+from mecanum_gym.physics.jit import njit
+from mecanum_gym.physics.probe_inner import inner
 
 
 @njit()
@@ -100,7 +113,8 @@ def outer() -> float:
 
 
 def test_an_edit_in_one_module_compiles_the_cached_functions_of_the_others_again(tmp_path: Path) -> None:
-    """numba alone would keep ``outer``'s compiled code, which inlined the old ``inner``."""
+    """numba alone would keep ``outer``'s compiled code, which inlined the old ``inner``; ``inner``
+    lives in a subpackage, ``outer`` at the top, so that the stamp must cover both."""
     package = tmp_path / "site" / "mecanum_gym"
     shutil.copytree(PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
     (package / "probe_outer.py").write_text(OUTER)
@@ -108,7 +122,7 @@ def test_an_edit_in_one_module_compiles_the_cached_functions_of_the_others_again
     env["PYTHONPATH"] = str(package.parent)
     outputs, cached = [], []
     for value in (1.0, 2.0, 2.0):
-        (package / "probe_inner.py").write_text(INNER.format(value=value))
+        (package / "physics" / "probe_inner.py").write_text(INNER.format(value=value))
         result = subprocess.run(
             [sys.executable, "-c", "from mecanum_gym.probe_outer import outer; print(outer())"],
             env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False,

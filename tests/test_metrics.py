@@ -12,8 +12,8 @@ import pytest
 from scipy import stats
 
 import mecanum_gym  # noqa: F401  (registers the env)
-from mecanum_gym.info import INFO_FIELDS
-from mecanum_gym.metrics import (
+from mecanum_gym.envs.info import INFO_FIELDS
+from mecanum_gym.evaluation.metrics import (
     METRICS,
     EpisodeRecorder,
     aggregate_metrics,

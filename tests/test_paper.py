@@ -11,9 +11,9 @@ import pytest
 from conftest import record_episode
 
 import baselines
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.metrics import METRICS, episode_metrics
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.evaluation.metrics import METRICS, episode_metrics
 from train.paper import (
     PAPER_METRICS,
     ROBUSTNESS_SEEDS,

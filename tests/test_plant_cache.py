@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mecanum_gym.body_dynamics import encode_body
-from mecanum_gym.layout import P_DYNAMICS, P_FRICTION, P_MINV
-from mecanum_gym.plant import encode_plant
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import EpisodeDraw, Scenario, make_scenario
-from mecanum_gym.simulator import BODY_MODELS, BatchSimulator, SimulationConfig
+from mecanum_gym.envs.simulator import BODY_MODELS, BatchSimulator, SimulationConfig
+from mecanum_gym.physics.layout import P_DYNAMICS, P_FRICTION, P_MINV
+from mecanum_gym.scenario.plant import encode_body, encode_plant
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import RobotParams
+from mecanum_gym.scenario.scenarios import EpisodeDraw, Scenario
 
 PRESETS = ["paper", "randomized", "slippery", "paper_s2r", "randomized_s2r", "randomized_s2r_slip"]
 

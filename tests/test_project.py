@@ -1,5 +1,6 @@
 """The project's own rules: ruff is clean, public objects are documented, CI runs the README."""
 
+import ast
 import importlib
 import inspect
 import pkgutil
@@ -48,6 +49,38 @@ def test_every_public_function_and_class_is_documented(module_name: str) -> None
     assert not undocumented, f"undocumented in {module_name}: {undocumented}"
 
 
+#: The subpackages of mecanum_gym, each with those it may import (besides ``mecanum_gym.specs``).
+LAYERS = {
+    "physics": set(),
+    "scenario": {"physics"},
+    "envs": {"physics", "scenario"},
+    "evaluation": {"physics", "scenario", "envs"},
+}
+
+
+def imported_modules(path: Path) -> set[str]:
+    """The modules a file imports (``from a.b import c`` counts as ``a.b``)."""
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_each_subpackage_imports_only_the_layers_below_it(layer: str) -> None:
+    allowed = {"specs", layer, *LAYERS[layer]}
+    for path in sorted((ROOT / "mecanum_gym" / layer).glob("*.py")):
+        for module in imported_modules(path):
+            parts = module.split(".")
+            if parts[0] == "mecanum_gym":
+                assert len(parts) > 1 and parts[1] in allowed, f"{path.name} imports {module}"
+            assert parts[0] not in {"baselines", "agents", "train"}, f"{path.name} imports {module}"
+
+
 def test_ruff_is_clean() -> None:
     for args in (["check", "."], ["format", "--check", "."]):
         result = subprocess.run(
@@ -73,7 +106,8 @@ def test_the_env_and_the_controllers_run_without_the_rl_stack() -> None:
     """The layering of the packages: mecanum_gym imports neither baselines nor agents, and
     neither it nor baselines needs torch or Stable-Baselines3."""
     code = (
-        "import sys, gymnasium as gym, mecanum_gym, mecanum_gym.evaluation, mecanum_gym.rendering\n"
+        "import sys, gymnasium as gym, mecanum_gym\n"
+        "import mecanum_gym.evaluation.episodes, mecanum_gym.envs.rendering\n"
         "env = gym.make('MecanumTrack-v0'); env.reset(seed=0)\n"
         "assert not {'baselines', 'agents', 'train'} & set(sys.modules), sys.modules.keys()\n"
         "import baselines\n"

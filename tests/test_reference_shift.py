@@ -17,11 +17,11 @@ from agents import PolicySpec, ResidualSpec, ResidualWrapper, load_policy, make_
 from agents.policy import action_shape, observation_shape
 from agents.residual import SHIFTED_ENTRIES, ResidualComposition, make_base_policy
 from agents.residual_vec import residual_vec_env
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.plant import Sensors
-from mecanum_gym.scenarios import SensorNoise, make_scenario
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.sensors import SensorNoise, Sensors
 
 S2R = {"scenario": "randomized_s2r", "duration": 0.3}
 TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "smc_randomized_s2r.yaml"

@@ -48,12 +48,12 @@ import pytest
 from numpy.typing import NDArray
 
 import mecanum_gym
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.jit import host_cpu
-from mecanum_gym.robot import inverse_kinematics_matrix
-from mecanum_gym.scenarios import PRESETS
-from mecanum_gym.trajectories import evaluate_row
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.physics.jit import host_cpu
+from mecanum_gym.scenario.presets import PRESETS
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
+from mecanum_gym.scenario.trajectories import evaluate_row
 
 TRACES = Path(__file__).parent / "data" / "reference_traces.npz"
 SEEDS = (3, 2027)

@@ -12,10 +12,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mecanum_gym  # noqa: F401  (registers MecanumTrack-v0)
-from mecanum_gym.rendering import COLOURS, WHEEL_CORNERS, Renderer, import_pygame
-from mecanum_gym.robot import inverse_kinematics_matrix
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.rendering import COLOURS, WHEEL_CORNERS, Renderer, import_pygame
+from mecanum_gym.envs.simulator import SimulationConfig
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
 
 PAPER = make_scenario("paper")
 CONFIG = SimulationConfig()

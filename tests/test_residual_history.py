@@ -15,7 +15,7 @@ from agents import PolicySpec, ResidualSpec, ResidualWrapper, load_policy, make_
 from agents.history import MEASURED_ENTRIES, ObservationHistory, check_history
 from agents.policy import observation_shape
 from agents.training_reward import TrackingReward
-from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
 
 S2R = {"scenario": "randomized_s2r", "duration": 0.15}
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mecanum_gym.plant import least_inertia
-from mecanum_gym.robot import (
+from mecanum_gym.scenario.plant import least_inertia
+from mecanum_gym.scenario.robot import (
     RobotParams,
     body_to_world,
     forward_kinematics_matrix,

@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 import yaml
 
-from mecanum_gym import scenarios as scenarios_module
-from mecanum_gym import signals
-from mecanum_gym.disturbances import make_disturbances, paper_disturbance
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.plant import Actuator, Sensors
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import PRESETS, make_scenario
-from mecanum_gym.trajectories import TRAJECTORIES, evaluate_row, make_trajectory
-from mecanum_gym.uncertainty import ParameterUncertainty
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.physics import disturbances
+from mecanum_gym.scenario import presets as presets_module
+from mecanum_gym.scenario.actuator import Actuator
+from mecanum_gym.scenario.disturbances import make_disturbances, paper_disturbance
+from mecanum_gym.scenario.presets import PRESETS, make_scenario
+from mecanum_gym.scenario.robot import RobotParams
+from mecanum_gym.scenario.sensors import Sensors
+from mecanum_gym.scenario.trajectories import TRAJECTORIES, evaluate_row, make_trajectory
+from mecanum_gym.scenario.uncertainty import ParameterUncertainty
 
 
 @pytest.mark.parametrize("name", sorted(TRAJECTORIES))
@@ -70,7 +71,7 @@ def test_random_curves_start_at_the_centre_and_stay_within_twice_their_amplitude
 def disturbance_at(spec: object, t: float) -> np.ndarray:
     table = np.stack([d.encode(np.random.default_rng(0)) for d in make_disturbances(spec)])
     out = np.empty(4)
-    signals.smooth_disturbance(table, t, t, out)
+    disturbances.smooth_disturbance(table, t, t, out)
     return out
 
 
@@ -95,10 +96,10 @@ def test_square_wave_jumps_are_found_inside_a_step() -> None:
     table = np.stack([d.encode(np.random.default_rng(0)) for d in make_disturbances(
         [{"name": "square_wave", "angular_frequency": 2.0, "phase": 0.5}, {"name": "step", "start": 0.37}]
     )])  # fmt: skip
-    assert signals.next_edge(table, 0.3, 0.4) == 0.37
+    assert disturbances.next_edge(table, 0.3, 0.4) == 0.37
     zero = (math.pi - 0.5) / 2.0
-    assert signals.next_edge(table, 1.2, 1.4) == pytest.approx(zero)
-    assert signals.next_edge(table, 0.5, 0.6) == 0.6
+    assert disturbances.next_edge(table, 1.2, 1.4) == pytest.approx(zero)
+    assert disturbances.next_edge(table, 0.5, 0.6) == 0.6
 
 
 def test_white_noise_has_the_requested_spread_and_is_held_per_step() -> None:
@@ -162,7 +163,7 @@ def test_presets_round_trip_through_yaml(name: str) -> None:
 
 def test_presets_are_the_documented_ones() -> None:
     documented = [
-        line.split()[0].strip("`") for line in scenarios_module.__doc__.splitlines() if line.startswith("``")
+        line.split()[0].strip("`") for line in presets_module.__doc__.splitlines() if line.startswith("``")
     ]
     assert documented == list(PRESETS)
     paper = PRESETS["paper"]

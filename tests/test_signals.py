@@ -11,12 +11,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mecanum_gym import layout, signals
-from mecanum_gym.disturbances import DISTURBANCES, encode_disturbances, make_disturbances
-from mecanum_gym.dynamics import derivative
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
-from mecanum_gym.trajectories import TRAJECTORIES, evaluate_row, make_trajectory
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.physics import disturbances, layout
+from mecanum_gym.physics.dynamics import derivative
+from mecanum_gym.physics.trajectories import reference
+from mecanum_gym.scenario.disturbances import DISTURBANCES, encode_disturbances, make_disturbances
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.trajectories import TRAJECTORIES, evaluate_row, make_trajectory
 
 TIMES = np.linspace(0.0, 37.0, 211)
 
@@ -120,7 +121,7 @@ def test_every_disturbance_kind_matches_a_numpy_evaluation(name: str) -> None:
     out = np.empty(4)
     values = []
     for t in TIMES:
-        signals.smooth_disturbance(table, t, t, out)
+        disturbances.smooth_disturbance(table, t, t, out)
         values.append(out.copy())
     values = np.array(values)
     want = expected(TIMES)
@@ -141,7 +142,7 @@ def test_every_disturbance_kind_matches_a_numpy_evaluation(name: str) -> None:
 
 def _held(table: np.ndarray, t: float, step: int) -> np.ndarray:
     out = np.empty(4)
-    signals.held_noise(table, t, np.uint64(12345), np.int64(step), out)
+    disturbances.held_noise(table, t, np.uint64(12345), np.int64(step), out)
     return out
 
 
@@ -149,11 +150,11 @@ def test_rows_of_an_unknown_kind_are_refused_by_the_kernel_and_the_simulator() -
     row = make_trajectory("circle").encode(np.random.default_rng(0))
     row[0] = 17.0
     with pytest.raises(ValueError, match="unknown trajectory kind"):
-        signals.reference(row, 1.0, np.empty(9))
+        reference(row, 1.0, np.empty(9))
     table = encode_disturbances(make_disturbances("paper"), np.random.default_rng(0))
     table[0, 0] = 9.0
     with pytest.raises(ValueError, match="unknown disturbance kind"):
-        signals.smooth_disturbance(table, 12.0, 12.0, np.empty(4))
+        disturbances.smooth_disturbance(table, 12.0, 12.0, np.empty(4))
     plant = np.zeros(layout.PLANT_COLS)
     plant[layout.P_DYNAMICS] = 5.0
     with pytest.raises(ValueError, match="unknown dynamics model"):

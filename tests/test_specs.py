@@ -11,9 +11,9 @@ import pytest
 
 import baselines
 from agents.residual import check_scale
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.simulator import SimulationConfig
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.specs import check_fields, check_real
 
 

@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 import baselines
-from mecanum_gym.evaluation import evaluate
+from mecanum_gym.evaluation.episodes import evaluate
 from train.ray_cluster import start_ray
 from train.sweep import load_sweep
 from train.sweep import main as sweep_main

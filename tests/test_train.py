@@ -12,8 +12,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 from agents import load_policy
 from agents.algorithms import make_model
 from agents.policy import PolicySpec, ResidualSpec, make_env, make_training_envs
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.evaluation.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
 from train.train import LOGGED_METRICS, TrainConfig, evaluate_model, load_config, main, train
 
 CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"

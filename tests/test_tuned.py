@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 import baselines
-from mecanum_gym.evaluation import evaluate
+from mecanum_gym.evaluation.episodes import evaluate
 from train import tuned
 from train.evaluate import main as evaluate_main
 from train.evaluate import resolve_policy
@@ -45,7 +45,7 @@ def tuned_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def test_every_default_lies_in_its_search_range_and_the_default_point_is_the_default_controller() -> None:
     env_kwargs = {"num_envs": 1}
-    from mecanum_gym.vector_env import MecanumTrackVectorEnv
+    from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
     env = MecanumTrackVectorEnv(scenario="paper", **env_kwargs)
     for controller, space in SEARCH_SPACES.items():

@@ -6,7 +6,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import mecanum_gym  # noqa: F401
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
 
 def assert_same_infos(a: dict, b: dict) -> None:
@@ -76,7 +76,7 @@ def test_seed_list_and_rows_are_independent_of_the_batch() -> None:
 
 @pytest.mark.slow
 def test_large_batches_take_the_parallel_kernel_and_give_the_same_rows() -> None:
-    from mecanum_gym import kernel
+    from mecanum_gym.physics import kernel
 
     n = kernel.PARALLEL_MIN_ROWS
     big = MecanumTrackVectorEnv(n, scenario="randomized")

@@ -12,8 +12,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
-from mecanum_gym.scenarios import PRESETS, make_scenario
+from mecanum_gym.evaluation.metrics import DEFAULT_SETTLE_TIME
+from mecanum_gym.scenario.presets import PRESETS, make_scenario
 
 __all__ = [
     "ERROR_STATUS",
@@ -57,7 +57,7 @@ def prepare_output(out: str | Path, option: str = "--out") -> Path:
 def load_scenario_file(path: str | Path) -> dict[str, Any]:
     """The scenario of a YAML file, read with ``yaml.safe_load`` and validated as keyword arguments are.
 
-    The file holds a mapping as :func:`mecanum_gym.scenarios.make_scenario` takes it, e.g.
+    The file holds a mapping as :func:`mecanum_gym.scenario.presets.make_scenario` takes it, e.g.
     ``{"base": "paper", "torque_limit": 50, "disturbances": [...]}``.
 
     :returns: the mapping, checked by building the scenario.
@@ -86,7 +86,7 @@ def load_scenario_file(path: str | Path) -> dict[str, Any]:
 def scenario_spec(spec: str, relative_to: str | Path | None = None) -> str | dict[str, Any]:
     """A preset name as is, or the scenario of a YAML file (``.yaml`` or ``.yml``).
 
-    :param spec: a preset name of :data:`mecanum_gym.scenarios.PRESETS` or a file path.
+    :param spec: a preset name of :data:`mecanum_gym.scenario.presets.PRESETS` or a file path.
     :param relative_to: the directory a relative file path starts from (default: the working one).
     :raises ValueError: neither a preset nor a readable scenario file.
     """

@@ -7,7 +7,7 @@ r"""``mecanum-eval``: score scripted controllers and saved models on scenarios a
                  [--control-period 0.01]
 
 Every policy runs on every scenario for the same seeds through
-:func:`mecanum_gym.evaluation.evaluate`, so all of them face the same episodes. The command prints
+:func:`mecanum_gym.evaluation.episodes.evaluate`, so all of them face the same episodes. The command prints
 a Markdown table (policy x scenario, mean +- half-width of the 95 % confidence interval of the
 main metrics, and the number of early terminations) and writes ``DIR/episodes.csv`` (one row per
 policy, scenario and seed) and ``DIR/summary.json`` (the aggregate of every metric).
@@ -31,8 +31,8 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from mecanum_gym.evaluation import check_seeds
-from mecanum_gym.interface import split_kwargs
+from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.evaluation.episodes import check_seeds
 from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json

@@ -11,7 +11,7 @@ one given; seed 0, the scenario has no random part) and writes the paper's figur
 ``fig3_disturbance_zoom.png`` (around the largest error during the disturbance),
 ``fig4_x_error.png`` and ``fig5_y_error.png`` (the errors against time) and ``fig6_torques.png``
 (the wheel torques and the torque limit); and ``metrics.json`` (``{controller: {metric: value}}``,
-the metrics of :mod:`mecanum_gym.metrics`), and prints the table of :func:`paper_table`, with
+the metrics of :mod:`mecanum_gym.evaluation.metrics`), and prints the table of :func:`paper_table`, with
 each controller's rank on each metric.
 
 ``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, 100
@@ -38,9 +38,14 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from baselines import CONTROLLERS
-from mecanum_gym.evaluation import EvaluationResult
-from mecanum_gym.interface import split_kwargs
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, METRICS, inferred_disturbance_window, position_errors
+from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.evaluation.episodes import EvaluationResult
+from mecanum_gym.evaluation.metrics import (
+    DEFAULT_SETTLE_TIME,
+    METRICS,
+    inferred_disturbance_window,
+    position_errors,
+)
 from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, json_safe, markdown_table, write_episodes_csv, write_summary_json
@@ -101,7 +106,7 @@ def run_paper(
 
     :param env_kwargs: env arguments, e.g. ``control_period`` or a shorter ``duration``.
     :param controllers: names for :func:`baselines.make`.
-    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param settle_time: see :func:`mecanum_gym.evaluation.metrics.episode_metrics`.
     :param scenario: a preset name or a YAML scenario file (see :func:`train.cli.scenario_spec`).
     :raises ValueError: an unknown scenario or a bad scenario file.
     """
@@ -369,7 +374,7 @@ def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") 
 
     :param results: :func:`run_robustness`'s results.
     :param path: the PNG file to write.
-    :param metric: a metric of :data:`mecanum_gym.metrics.METRICS`.
+    :param metric: a metric of :data:`mecanum_gym.evaluation.metrics.METRICS`.
     """
     controllers = list(dict.fromkeys(policy for policy, _ in results))
     scenarios = list(dict.fromkeys(scenario for _, scenario in results))
@@ -416,7 +421,7 @@ def run_robustness(
     :param seeds: ``{scenario: number of seeds}``, a scenario being a preset name or a YAML file.
     :param env_kwargs: env arguments, e.g. ``control_period``.
     :param controllers: names for :func:`baselines.make`.
-    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param settle_time: see :func:`mecanum_gym.evaluation.metrics.episode_metrics`.
     """
     return evaluate_all(
         [resolve_policy(name) for name in controllers],

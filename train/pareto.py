@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 
-from mecanum_gym.scenarios import PRESETS
+from mecanum_gym.scenario.presets import PRESETS
 from train.evaluate import parse_seeds
 from train.policies import NamedPolicy, evaluate_all, resolve_policy, scripted_policy
 

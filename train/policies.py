@@ -1,7 +1,7 @@
 """Policies by name (a controller of :mod:`baselines` or a saved model) and their joint evaluation.
 
 :func:`evaluate_all` runs every policy on every scenario for the same seeds through
-:func:`mecanum_gym.evaluation.evaluate`, so that all of them face the same episodes; ``mecanum-eval``
+:func:`mecanum_gym.evaluation.episodes.evaluate`, so that all of them face the same episodes; ``mecanum-eval``
 and ``mecanum-paper`` use it.
 """
 
@@ -15,9 +15,9 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from mecanum_gym.evaluation import Policy, PolicyFactory, evaluate
-from mecanum_gym.interface import ControlInterface
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.evaluation.episodes import Policy, PolicyFactory, evaluate
+from mecanum_gym.evaluation.metrics import DEFAULT_SETTLE_TIME
 from train.reporting import Results
 
 __all__ = ["NamedPolicy", "evaluate_all", "load_learned_policy", "resolve_policy", "scripted_policy"]
@@ -112,10 +112,10 @@ def evaluate_all(
         its path and its mapping); the label keys the results.
     :param seeds: the seeds of every scenario, or a mapping from scenario label to its seeds.
     :param env_kwargs: env arguments (``control_period``, scenario overrides such as ``duration``).
-    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param settle_time: see :func:`mecanum_gym.evaluation.metrics.episode_metrics`.
     :param keep_records: keep the episodes' records.
     :param log: print a line per evaluation to stderr.
-    :raises ValueError: see :func:`mecanum_gym.evaluation.evaluate`.
+    :raises ValueError: see :func:`mecanum_gym.evaluation.episodes.evaluate`.
     """
     labels = [policy.label for policy in policies]
     named = [(item, item) if isinstance(item, str) else item for item in scenarios]

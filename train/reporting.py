@@ -9,8 +9,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mecanum_gym.evaluation import EvaluationResult
-from mecanum_gym.metrics import MAIN_METRICS, METRICS
+from mecanum_gym.evaluation.episodes import EvaluationResult
+from mecanum_gym.evaluation.metrics import MAIN_METRICS, METRICS
 
 __all__ = [
     "Results",

@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import baselines
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.robot import inverse_kinematics_matrix
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
 
 #: The drive-and-turn wheel torques, N m: 1.5 forward plus 1.5 turning on each wheel.
 DRIVE_AND_TURN = np.array([3.0, 0.0, 0.0, 3.0])

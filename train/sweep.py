@@ -11,7 +11,7 @@ seed) pair is a Tune trial that runs :func:`train.train.train` in its worker pro
 out) with one CPU by default (``resources``), logs to TensorBoard in its trial directory, and
 reports a Tune checkpoint (the latest ``mecanum-train`` checkpoint with its evaluation log and
 best model) every ``checkpoint.every`` steps of its config. At its end a trial scores its final
-and best models with :func:`mecanum_gym.evaluation.evaluate` on the test seeds.
+and best models with :func:`mecanum_gym.evaluation.episodes.evaluate` on the test seeds.
 
 A trial that fails (an exception, a non-finite loss) is marked with its error and the others go
 on. An interrupted sweep (Ctrl-C, a killed process) continues with ``--resume``: finished trials
@@ -42,9 +42,9 @@ from typing import Any
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.metrics import MAIN_METRICS, METRICS
-from mecanum_gym.scenarios import PRESETS
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.evaluation.metrics import MAIN_METRICS, METRICS
+from mecanum_gym.scenario.presets import PRESETS
 from mecanum_gym.specs import check_fields
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mecanum_gym.metrics import METRICS, aggregate_metrics
+from mecanum_gym.evaluation.metrics import METRICS, aggregate_metrics
 from train.reporting import json_safe
 
 __all__ = ["RunComparison", "compare_runs", "markdown_comparisons", "write_comparisons"]

@@ -52,8 +52,8 @@ from agents.policy import (
     save_policy,
 )
 from agents.training_reward import TrackingReward
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.interface import split_kwargs
+from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.specs import check_fields
 from train.cli import fail, prepare_output, scenario_spec
 
@@ -295,7 +295,7 @@ def _with_scenario_file(env: Any, folder: Path) -> Any:
     return env
 
 
-#: The metrics of :mod:`mecanum_gym.metrics` that the periodic evaluation logs (means over episodes).
+#: The metrics of :mod:`mecanum_gym.evaluation.metrics` the periodic evaluation logs (means over episodes).
 LOGGED_METRICS = (
     "position_rmse",
     "settled_rmse",
@@ -309,7 +309,9 @@ LOGGED_METRICS = (
 def evaluate_model(
     model: BaseAlgorithm, spec: PolicySpec, env_kwargs: Mapping[str, Any], seeds: Sequence[int]
 ) -> dict[str, float]:
-    """Score ``model`` deterministically with :func:`mecanum_gym.evaluation.evaluate`, one episode a seed.
+    """Score ``model`` deterministically, one episode a seed.
+
+    The episodes are :func:`mecanum_gym.evaluation.episodes.evaluate`'s.
 
     :returns: the mean over the episodes of each of :data:`LOGGED_METRICS`.
     """

@@ -8,7 +8,7 @@ r"""``mecanum-tune``: tune a scripted controller's options on a scenario with Op
 
 Each (controller, scenario) pair is one study of ``--trials`` trials, the same budget for every
 controller. A trial builds the controller with the options Optuna suggests (the search space of
-:data:`SEARCH_SPACES`), runs it on the validation seeds with :func:`mecanum_gym.evaluation.evaluate`
+:data:`SEARCH_SPACES`), runs it on the validation seeds with :func:`mecanum_gym.evaluation.episodes.evaluate`
 and reports the means over the episodes.
 
 **Objective and constraints.** Optuna minimises the validation ``settled_rmse`` under the
@@ -42,9 +42,9 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.scenarios import PRESETS
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.scenario.presets import PRESETS
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 

@@ -31,8 +31,8 @@ from typing import Any
 
 import yaml
 
-from mecanum_gym.evaluation import Policy, PolicyFactory
-from mecanum_gym.interface import ControlInterface
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.evaluation.episodes import Policy, PolicyFactory
 from mecanum_gym.specs import check_fields
 
 __all__ = [
@@ -228,7 +228,7 @@ def tuned_policy(spec: str) -> PolicyFactory | None:
         unknown scenario or missing tuning records after ``best:``.
     """
     from baselines import CONTROLLERS
-    from mecanum_gym.scenarios import PRESETS
+    from mecanum_gym.scenario.presets import PRESETS
 
     if spec == "best":
         return partial(_build_best, None)

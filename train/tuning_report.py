@@ -6,7 +6,7 @@ r"""The tuned controllers against their defaults on held-out test seeds, and the
 
 For every scenario and controller, runs the default options and the tuned ones
 (``train/configs/tuned/<controller>_<scenario>.yaml``) on the same seeds with
-:func:`mecanum_gym.evaluation.evaluate` and prints one Markdown row: the mean ``settled_rmse``,
+:func:`mecanum_gym.evaluation.episodes.evaluate` and prints one Markdown row: the mean ``settled_rmse``,
 ``control_energy`` and ``chattering`` of each (default -> tuned) and whether the pair is the
 scenario's best of family (chosen on the validation seeds, see :mod:`train.tuned`). The
 ``mecanum-eval`` outputs (``episodes.csv``, ``summary.json``) of all the runs go to ``--out``.
@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mecanum_gym.scenarios import PRESETS
+from mecanum_gym.scenario.presets import PRESETS
 from train.evaluate import parse_seeds
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, write_episodes_csv, write_summary_json

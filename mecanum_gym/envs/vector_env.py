@@ -19,10 +19,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from mecanum_gym.interface import ControlInterface, check_real_dtype, split_kwargs
-from mecanum_gym.observation import observation_space
-from mecanum_gym.scenarios import Scenario, reset_options
-from mecanum_gym.simulator import BatchSimulator
+from mecanum_gym.envs.arguments import check_real_dtype, split_kwargs
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.envs.observation import observation_space
+from mecanum_gym.envs.simulator import BatchSimulator
+from mecanum_gym.scenario.scenarios import Scenario, reset_options
 
 __all__ = ["MecanumTrackVectorEnv"]
 

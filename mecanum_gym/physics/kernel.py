@@ -2,9 +2,10 @@
 
 Each function works on arrays whose leading axis is the batch (one row per robot), carried as one
 :class:`Batch`. The single env is a batch of one and the vector env a batch of N; both call the
-functions here, nothing else steps the robot. The physics is elsewhere: the dynamics models in
-:mod:`mecanum_gym.dynamics`, the integrator in :mod:`mecanum_gym.integrator`, the reference and
-the disturbances in :mod:`mecanum_gym.signals`; where each number lives in :mod:`mecanum_gym.layout`.
+functions here, nothing else steps the robot. The physics is elsewhere: the derivative in
+:mod:`mecanum_gym.physics.dynamics`, the integrator in :mod:`mecanum_gym.physics.integrator`, the
+reference and the disturbances in :mod:`mecanum_gym.physics.trajectories` and
+:mod:`mecanum_gym.physics.disturbances`; where each number lives in :mod:`mecanum_gym.physics.layout`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from mecanum_gym.actuator import delayed_command
-from mecanum_gym.body_dynamics import slip_velocity
-from mecanum_gym.integrator import WORK_COLS, WORK_ROWS, integrate_control_period
-from mecanum_gym.jit import borrowed, njit
-from mecanum_gym.layout import (
+from mecanum_gym.physics.actuator import delayed_command
+from mecanum_gym.physics.disturbances import held_noise
+from mecanum_gym.physics.integrator import WORK_COLS, WORK_ROWS, integrate_control_period
+from mecanum_gym.physics.jit import borrowed, jitted, njit
+from mecanum_gym.physics.layout import (
     CFG_DT,
     CFG_EFFORT_WEIGHT,
     CFG_ERROR_BOUND,
@@ -32,8 +33,17 @@ from mecanum_gym.layout import (
     CFG_SLIP_SUBSTEPS,
     CFG_SUBSTEPS,
     CFG_TORQUE_LIMIT,
+    FLOAT32_MAX,
     M_POSE,
     M_WHEEL_SPEED,
+    NUM_WHEELS,
+    OBS_COS_PHI,
+    OBS_ERR_PHI,
+    OBS_ERR_X,
+    OBS_ERR_Y,
+    OBS_REF_VELOCITY,
+    OBS_SIN_PHI,
+    OBS_WHEEL_SPEED,
     P_NO_LOAD_SPEED,
     P_TIME_CONSTANT,
     S_GROUND_IMPULSE,
@@ -45,14 +55,14 @@ from mecanum_gym.layout import (
     STATUS_ERROR_BOUND,
     STATUS_NON_FINITE,
     STATUS_OK,
+    WHEEL_SPEED_SCALE,
 )
-from mecanum_gym.observation import FLOAT32_MAX, WHEEL_SPEED_SCALE
-from mecanum_gym.sensors import measure, observed_step
-from mecanum_gym.signals import counter_normal, held_noise, reference
+from mecanum_gym.physics.noise import counter_normal
+from mecanum_gym.physics.sensors import measure, observed_step
+from mecanum_gym.physics.traction import slip_velocity
+from mecanum_gym.physics.trajectories import reference
 
 _CHANNEL_SENSOR = 1000
-
-_jit = njit(fastmath=False, nogil=True)
 
 
 class Batch(NamedTuple):
@@ -107,13 +117,13 @@ class Batch(NamedTuple):
     traction_force: np.ndarray
 
 
-@_jit
+@jitted
 def wrap_angle(a: float) -> float:
     """Wrap an angle to ``[-pi, pi)``."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@_jit
+@jitted
 def observe(
     s: np.ndarray,
     step: np.int64,
@@ -129,7 +139,7 @@ def observe(
     """Write one row's float32 observation at control step ``step``; return the position error (m).
 
     The reference entries are those of step ``step``; the measured ones come from the
-    measurement of :func:`~mecanum_gym.sensors.observed_step` in ``history``, with the sensor
+    measurement of :func:`~mecanum_gym.physics.sensors.observed_step` in ``history``, with the sensor
     noise (from ``config``) of that step. ``ref_pose`` receives the reference pose; ``ref`` (9
     values) is scratch space. The returned error is the true, current one.
     """
@@ -150,23 +160,23 @@ def observe(
         ephi = wrap_angle(ephi - noise_phi)
         phi_meas += noise_phi
     bound = config[CFG_ERROR_BOUND]
-    obs[0] = min(max(ex, -bound), bound)
-    obs[1] = min(max(ey, -bound), bound)
-    obs[2] = ephi
-    obs[3] = math.cos(phi_meas)
-    obs[4] = math.sin(phi_meas)
-    for i in range(6):
-        obs[5 + i] = min(max(ref[3 + i], -FLOAT32_MAX), FLOAT32_MAX)
-    for j in range(4):
+    obs[OBS_ERR_X] = min(max(ex, -bound), bound)
+    obs[OBS_ERR_Y] = min(max(ey, -bound), bound)
+    obs[OBS_ERR_PHI] = ephi
+    obs[OBS_COS_PHI] = math.cos(phi_meas)
+    obs[OBS_SIN_PHI] = math.sin(phi_meas)
+    for i in range(6):  # the reference velocity and acceleration
+        obs[OBS_REF_VELOCITY + i] = min(max(ref[3 + i], -FLOAT32_MAX), FLOAT32_MAX)
+    for j in range(NUM_WHEELS):
         w = m[M_WHEEL_SPEED + j]
         if sw > 0.0:
             w += sw * counter_normal(key, seen, c + 3 + j)
-        obs[11 + j] = min(max(w * WHEEL_SPEED_SCALE, -FLOAT32_MAX), FLOAT32_MAX)
+        obs[OBS_WHEEL_SPEED + j] = min(max(w * WHEEL_SPEED_SCALE, -FLOAT32_MAX), FLOAT32_MAX)
     ref_pose[0], ref_pose[1], ref_pose[2] = ref[0], ref[1], ref[2]
     return math.sqrt((ref[0] - s[S_X]) ** 2 + (ref[1] - s[S_Y]) ** 2)
 
 
-@_jit
+@jitted
 def reset_rows(rows: np.ndarray, batch: Batch) -> None:
     """Take the first measurement of the listed rows and write their observation (at reset)."""
     ref = np.empty(9)
@@ -179,18 +189,18 @@ def reset_rows(rows: np.ndarray, batch: Batch) -> None:
         )  # fmt: skip
 
 
-@_jit
+@jitted
 def first_bad_action(active: np.ndarray, action: np.ndarray) -> int:
     """The first active row with a non-finite action, or -1."""
     for i in range(action.shape[0]):
         if active[i]:
-            for j in range(4):
+            for j in range(NUM_WHEELS):
                 if not math.isfinite(action[i, j]):
                     return i
     return -1
 
 
-@_jit
+@jitted
 def tracking_reward(err: float, ephi: float, effort: float, rate: float, config: np.ndarray) -> float:
     """``exp(-(e_p / sigma_p)^2 - (e_phi / sigma_phi)^2) - c_u effort / 4 - c_du rate / 4``.
 
@@ -198,10 +208,14 @@ def tracking_reward(err: float, ephi: float, effort: float, rate: float, config:
     its squared change.
     """
     shaped = (err / config[CFG_POSITION_SCALE]) ** 2 + (ephi / config[CFG_HEADING_SCALE]) ** 2
-    return math.exp(-shaped) - config[CFG_EFFORT_WEIGHT] * effort / 4.0 - config[CFG_RATE_WEIGHT] * rate / 4.0
+    return (
+        math.exp(-shaped)
+        - config[CFG_EFFORT_WEIGHT] * effort / NUM_WHEELS
+        - config[CFG_RATE_WEIGHT] * rate / NUM_WHEELS
+    )
 
 
-@_jit
+@jitted
 def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: Batch) -> None:
     """Advance the active rows ``lo <= i < hi`` of ``batch`` by one control period, in place.
 
@@ -215,13 +229,13 @@ def step_rows(lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: B
     _step_rows(lo, hi, active, action, batch, np.empty((WORK_ROWS + 2, WORK_COLS)))
 
 
-@_jit
+@jitted
 def _step_rows(
     lo: int, hi: int, active: np.ndarray, action: np.ndarray, batch: Batch, scratch: np.ndarray
 ) -> None:
     """:func:`step_rows` with ``scratch``, ``(WORK_ROWS + 2, WORK_COLS)``: the integrator's rows, then ours.
 
-    Every array is borrowed (:data:`~mecanum_gym.jit.borrowed`) once, here, where the caller holds
+    Every array is borrowed (:data:`~mecanum_gym.physics.jit.borrowed`) once, here, where the caller holds
     them all: the row views and the calls of the row loop then cost no reference counting.
     """
     b = borrowed
@@ -245,7 +259,7 @@ def _step_rows(
         sat = False
         effort = 0.0
         rate = 0.0
-        for j in range(4):
+        for j in range(NUM_WHEELS):
             a = action[i, j]
             if a >= 1.0 or a <= -1.0:
                 sat = True
@@ -286,7 +300,7 @@ def _step_rows(
             continue
         steps[i] = step + 1
         smooth = plant[P_TIME_CONSTANT] > 0.0 or plant[P_NO_LOAD_SPEED] > 0.0
-        for j in range(4):
+        for j in range(NUM_WHEELS):
             torque[i, j] = s[S_IMPULSE + j] / dt if smooth else applied[j]
             command[i, j] = u[j]
             traction_force[i, j] = s[S_GROUND_IMPULSE + j] / dt

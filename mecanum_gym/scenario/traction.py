@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.robot import RobotParams
+from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.specs import Range, check_fields, check_value, draw
 
 __all__ = ["GRAVITY", "WHEEL_SIGNS", "Traction", "make_traction", "normal_loads"]

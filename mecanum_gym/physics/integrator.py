@@ -4,29 +4,24 @@ The torque command is held over the period (zero-order hold). The time-varying d
 evaluated at the stage times, so a smooth disturbance keeps the fourth order; white noise is
 held over the control period. A physics step that contains a jump of the disturbance (a window
 edge, a square wave's switch) is split at the jump. The robot enters only through
-:func:`mecanum_gym.dynamics.derivative`, the state size and the dry friction (see
+:func:`mecanum_gym.physics.dynamics.derivative`, the state size and the dry friction (see
 :func:`step_piece`). The slip model's stiff contact is integrated by :func:`traction_piece` instead
-(the method is described in :mod:`mecanum_gym.body_dynamics`).
+(the method is described in :mod:`mecanum_gym.physics.traction`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mecanum_gym.actuator import actuator_derivative, coulomb_step
-from mecanum_gym.body_dynamics import (
-    STEP_SCRATCH,
-    contact_at,
-    traction_midpoint_end,
-    traction_midpoint_stage,
-    traction_rates,
-)
-from mecanum_gym.dynamics import derivative, paper_body_velocity
-from mecanum_gym.jit import njit
-from mecanum_gym.layout import (
+from mecanum_gym.physics.actuator import actuator_derivative, coulomb_step
+from mecanum_gym.physics.disturbances import next_edge, smooth_disturbance
+from mecanum_gym.physics.dynamics import derivative
+from mecanum_gym.physics.jit import inlined, jitted
+from mecanum_gym.physics.layout import (
     DYNAMICS_PAPER,
     DYNAMICS_TRACTION,
     INPUT_SIZE,
+    NUM_WHEELS,
     P_COULOMB,
     P_DYNAMICS,
     P_ENCODER_COUNTS,
@@ -41,20 +36,22 @@ from mecanum_gym.layout import (
     U_DRY_FRICTION,
     U_TORQUE,
 )
-from mecanum_gym.signals import next_edge, smooth_disturbance
+from mecanum_gym.physics.robot import paper_body_velocity
+from mecanum_gym.physics.traction import (
+    STEP_SCRATCH,
+    contact_at,
+    traction_midpoint_end,
+    traction_midpoint_stage,
+    traction_rates,
+)
 
 #: Rows of the scratch array the integrator uses; its columns must hold a state, an input and the
 #: scratch of a slip-model step.
 WORK_ROWS = 11
 WORK_COLS = max(STATE_SIZE, INPUT_SIZE, STEP_SCRATCH)
 
-_jit = njit(fastmath=False, nogil=True)
-#: Small functions on the RK4 path, inlined into their callers (a call passes every array
-#: argument as a reference-counted struct, which costs more than their arithmetic).
-_inline = njit(fastmath=False, nogil=True, inline="always")
 
-
-@_inline
+@inlined
 def integrated_size(plant: np.ndarray) -> int:
     """How much of the state the integrator advances for this plant row.
 
@@ -70,16 +67,16 @@ def integrated_size(plant: np.ndarray) -> int:
     return S_EFFECTS
 
 
-@_inline
+@inlined
 def _set_inputs(u: np.ndarray, disturbance: np.ndarray, dry: np.ndarray, inputs: np.ndarray) -> None:
     """``inputs = (u, disturbance, dry)`` in the ``U_*`` layout."""
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         inputs[U_TORQUE + j] = u[j]
         inputs[U_DISTURBANCE + j] = disturbance[j]
         inputs[U_DRY_FRICTION + j] = dry[j]
 
 
-@_inline
+@inlined
 def disturbance_stages(
     dist: np.ndarray,
     ta: float,
@@ -100,7 +97,7 @@ def disturbance_stages(
     smooth_disturbance(dist, ta, mid, d0)
     smooth_disturbance(dist, mid, mid, dm)
     smooth_disturbance(dist, tb, mid, d1)
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         mean_windowed[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
         d0[j] += noise[j]
         dm[j] += noise[j]
@@ -108,7 +105,7 @@ def disturbance_stages(
         mean_dist[j] += weight * (d0[j] + 4.0 * dm[j] + d1[j]) / 6.0
 
 
-@njit(fastmath=False, nogil=True, inline="always")
+@inlined
 def _rk4(
     x: np.ndarray,
     u: np.ndarray,
@@ -142,7 +139,7 @@ def _rk4(
         x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@_inline
+@inlined
 def rk4_piece(
     x: np.ndarray,
     u: np.ndarray,
@@ -164,7 +161,7 @@ def rk4_piece(
         _rk4(x, u, ta, tb, plant, stages, dry, work, STATE_SIZE)
 
 
-@_inline
+@inlined
 def step_piece(
     x: np.ndarray,
     u: np.ndarray,
@@ -179,14 +176,14 @@ def step_piece(
     While every wheel turns the same way over the piece, the dry friction ``-F_c sign(qdot)`` is a
     held torque of the RK4 step (fourth order). If a wheel is at rest at the start or its speed
     changes sign, the piece is done again without it, followed by the implicit stick-slip step
-    :func:`~mecanum_gym.actuator.coulomb_step` (first order, at the stops only).
+    :func:`~mecanum_gym.physics.actuator.coulomb_step` (first order, at the stops only).
     """
     dry, saved = work[6, :4], work[7, :STATE_SIZE]
     fc = plant[P_COULOMB]
     held = fc > 0.0  # the first attempt holds the dry friction of each wheel's direction
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         held = held and x[S_WHEEL_SPEED + j] != 0.0
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         dry[j] = (-fc if x[S_WHEEL_SPEED + j] > 0.0 else fc) if held else 0.0
     if held:
         for i in range(STATE_SIZE):
@@ -198,21 +195,21 @@ def step_piece(
             return
         if attempt == 0 and held:
             turning = True
-            for j in range(4):
+            for j in range(NUM_WHEELS):
                 speed = x[S_WHEEL_SPEED + j]
                 turning = turning and (speed > 0.0) == (dry[j] < 0.0) and speed != 0.0
             if turning:
                 return
             for i in range(STATE_SIZE):
                 x[i] = saved[i]
-            for j in range(4):
+            for j in range(NUM_WHEELS):
                 dry[j] = 0.0
         else:
             coulomb_step(x, plant, tb - ta, work[5])  # the row of the RK4 stages' inputs
             return
 
 
-@_jit
+@jitted
 def traction_piece(
     x: np.ndarray,
     u: np.ndarray,
@@ -226,16 +223,16 @@ def traction_piece(
 ) -> None:
     """The slip model from ``ta`` to ``tb`` (a piece free of disturbance jumps) in ``substeps`` steps.
 
-    Each is the implicit-explicit midpoint rule of :mod:`~mecanum_gym.body_dynamics` (the contact
+    Each is the implicit-explicit midpoint rule of :mod:`~mecanum_gym.physics.traction` (the contact
     forces implicit at the midpoint, the rest by the explicit midpoint rule, with the disturbance at
-    the step's start and mid time): :func:`~mecanum_gym.body_dynamics.traction_midpoint_stage`,
-    then :func:`~mecanum_gym.body_dynamics.traction_midpoint_end`. The dry friction's implicit stop
-    step :func:`~mecanum_gym.actuator.coulomb_step` follows each step, on each wheel alone (the
+    the step's start and mid time): :func:`~mecanum_gym.physics.traction.traction_midpoint_stage`,
+    then :func:`~mecanum_gym.physics.traction.traction_midpoint_end`. The dry friction's implicit stop
+    step :func:`~mecanum_gym.physics.actuator.coulomb_step` follows each step, on each wheel alone (the
     wheels are their own degrees of freedom; Lie splitting, first order at the stops only).
     """
     rates, inputs, d, zero = work[0], work[1, :INPUT_SIZE], work[2, :4], work[2, 4:8]
     scratch, stage = work[3], work[4]
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         zero[j] = 0.0
     mid = ta + 0.5 * (tb - ta)
     h = (tb - ta) / substeps
@@ -244,7 +241,7 @@ def traction_piece(
         for half in range(2):  # the rates at the step's start, then at its midpoint
             t = ta + (tb - ta) * ((k + 0.5 * half) / substeps)
             smooth_disturbance(dist, t, mid, d)
-            for j in range(4):
+            for j in range(NUM_WHEELS):
                 d[j] += noise[j]
             _set_inputs(u, d, zero, inputs)
             at = x if half == 0 else stage
@@ -260,7 +257,7 @@ def traction_piece(
             coulomb_step(x, plant, h, work[5])  # a row this function leaves free
 
 
-@_jit
+@jitted
 def integrate_control_period(
     x: np.ndarray,
     u: np.ndarray,
@@ -287,7 +284,7 @@ def integrate_control_period(
     next. ``work`` is scratch space, ``(WORK_ROWS, WORK_COLS)``.
     """
     stages = work[8:11, :4]
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         mean_dist[j] = 0.0
         mean_windowed[j] = 0.0
         x[S_IMPULSE + j] = 0.0

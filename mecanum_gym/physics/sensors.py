@@ -12,10 +12,11 @@ import math
 
 import numpy as np
 
-from mecanum_gym.jit import njit
-from mecanum_gym.layout import (
+from mecanum_gym.physics.jit import jitted
+from mecanum_gym.physics.layout import (
     M_POSE,
     M_WHEEL_SPEED,
+    NUM_WHEELS,
     P_ENCODER_COUNTS,
     P_LATENCY_STEPS,
     S_PHI,
@@ -25,10 +26,8 @@ from mecanum_gym.layout import (
     S_Y,
 )
 
-_jit = njit(fastmath=False, nogil=True)
 
-
-@_jit
+@jitted
 def encoder_count(angle: float, counts: float) -> float:
     """The count of an encoder of ``counts`` per revolution at wheel ``angle`` (rad).
 
@@ -37,7 +36,7 @@ def encoder_count(angle: float, counts: float) -> float:
     return math.floor(angle * counts / (2.0 * math.pi) + 0.5)
 
 
-@_jit
+@jitted
 def measure(
     s: np.ndarray, step: np.int64, plant: np.ndarray, dt: float, count: np.ndarray, history: np.ndarray
 ) -> None:
@@ -54,16 +53,16 @@ def measure(
     counts = plant[P_ENCODER_COUNTS]
     if counts > 0.0:
         quantum = 2.0 * math.pi / (counts * dt)
-        for j in range(4):
+        for j in range(NUM_WHEELS):
             now = encoder_count(s[S_WHEEL_ANGLE + j], counts)
             m[M_WHEEL_SPEED + j] = (now - count[j]) * quantum
             count[j] = now
     else:
-        for j in range(4):
+        for j in range(NUM_WHEELS):
             m[M_WHEEL_SPEED + j] = s[S_WHEEL_SPEED + j]
 
 
-@_jit
+@jitted
 def observed_step(step: np.int64, plant: np.ndarray) -> np.int64:
     """The control step whose measurement the observation of step ``step`` shows.
 

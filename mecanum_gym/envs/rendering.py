@@ -55,9 +55,9 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled, ResetNeeded
 from numpy.typing import ArrayLike, NDArray
 
-from mecanum_gym.robot import body_to_world
-from mecanum_gym.scenarios import Scenario
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.simulator import SimulationConfig
+from mecanum_gym.scenario.robot import body_to_world
+from mecanum_gym.scenario.scenarios import Scenario
 
 __all__ = ["COLOURS", "WHEEL_CORNERS", "Renderer", "import_pygame"]
 

@@ -1,4 +1,4 @@
-"""What a controller may know of an env (single or vector), and how both envs read their arguments."""
+"""How both envs read their arguments: the scenario, its overrides and the config; the action's dtype."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import Scenario, make_scenario
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.simulator import SimulationConfig
+from mecanum_gym.scenario.presets import make_scenario
+from mecanum_gym.scenario.scenarios import Scenario
 
-__all__ = ["ControlInterface", "check_real_dtype", "split_kwargs"]
+__all__ = ["check_real_dtype", "split_kwargs"]
 
 _CONFIG_KEYS = frozenset(f.name for f in fields(SimulationConfig))
 
@@ -39,25 +39,3 @@ def split_kwargs(
     config = SimulationConfig(**{k: v for k, v in kwargs.items() if k in _CONFIG_KEYS})
     overrides = {k: v for k, v in kwargs.items() if k not in _CONFIG_KEYS}
     return make_scenario(scenario, **overrides), config
-
-
-class ControlInterface:
-    """What a controller may know of an env (single or vector) besides the observation."""
-
-    scenario: Scenario
-    config: SimulationConfig
-
-    @property
-    def nominal_robot(self) -> RobotParams:
-        """The nominal robot parameters: all that a controller may know of the plant."""
-        return self.scenario.robot
-
-    @property
-    def torque_limit(self) -> float:
-        """N m that the action 1.0 maps to."""
-        return self.scenario.torque_limit
-
-    @property
-    def control_period(self) -> float:
-        """S between two actions."""
-        return self.config.control_period

@@ -1,8 +1,10 @@
-"""Where every number lives in the kernel's arrays: the state, the plant row, the config vector.
+"""Where every number lives in the kernel's arrays: state, plant row, config vector, observation.
 
 Pure constants, imported by the compiled modules (numba folds them in) and by the Python side that
 fills the arrays; nothing else spells an index. The trajectory and disturbance rows are described
-in :mod:`mecanum_gym.trajectories` and :mod:`mecanum_gym.disturbances`.
+in :mod:`mecanum_gym.scenario.trajectories` and :mod:`mecanum_gym.scenario.disturbances`.
+
+The robot has ``NUM_WHEELS`` wheels; an action is their ``ACTION_SIZE`` normalised torques.
 
 State of one robot, ``STATE_SIZE`` float64 entries:
 
@@ -21,14 +23,14 @@ name               size   what
 =================  =====  =====================================================================
 
 The entries from ``S_EFFECTS`` on belong to the real-robot effects; the integrator advances them
-only for a robot that has an effect with state (:func:`mecanum_gym.integrator.integrated_size`).
+only for a robot that has an effect with state (:func:`mecanum_gym.physics.integrator.integrated_size`).
 
 The inputs of a derivative function, ``INPUT_SIZE`` entries: ``U_TORQUE`` (4, the torques the
 motors are commanded, N m), ``U_DISTURBANCE`` (4, the disturbance torques, N m) and
 ``U_DRY_FRICTION`` (4, the dry friction torques on the wheels, held over a step, N m).
 
 Plant row of one robot, ``PLANT_COLS`` float64 entries, the true plant as data (see
-:mod:`mecanum_gym.plant`):
+:mod:`mecanum_gym.scenario.plant`):
 
 =================  =====  =====================================================================
 name               size   what
@@ -61,9 +63,21 @@ name               size   what
 
 A measurement (what the sensors read at one control step, before their noise) has
 ``MEASUREMENT_SIZE`` entries: ``M_POSE`` (3, x, y, phi) and ``M_WHEEL_SPEED`` (4).
+
+The observation of one robot, ``OBS_SIZE`` float32 entries (the table, with units and bounds, is
+:mod:`mecanum_gym.envs.observation`'s): ``OBS_POSE_ERROR`` (3, ``OBS_ERR_X``, ``OBS_ERR_Y``,
+``OBS_ERR_PHI``: reference minus measured), ``OBS_COS_PHI`` and ``OBS_SIN_PHI`` (the measured
+heading), ``OBS_REF_VELOCITY`` (3) and ``OBS_REF_ACCELERATION`` (3) of the reference, and
+``OBS_WHEEL_SPEED`` (4, the measured wheel speeds times ``WHEEL_SPEED_SCALE``). Every entry is
+clipped to ``+-FLOAT32_MAX``, the largest float32.
 """
 
 from __future__ import annotations
+
+#: The robot's wheels, numbered 1 to 4 as in eq. (5) of the paper.
+NUM_WHEELS = 4
+#: The env's action: the normalised torques of the wheels.
+ACTION_SIZE = NUM_WHEELS
 
 # State of one robot.
 S_WHEEL_SPEED = 0
@@ -113,9 +127,9 @@ PLANT_COLS = 105
 
 #: Dynamics models (``P_DYNAMICS``): the paper's Lagrangian wheel dynamics, eqs. (5)-(11).
 DYNAMICS_PAPER = 0
-#: The rigid body on rollers that never slip (:mod:`mecanum_gym.body_dynamics`).
+#: The rigid body on rollers that never slip (:mod:`mecanum_gym.physics.robot`).
 DYNAMICS_NEWTON_EULER = 1
-#: The body and four wheels on traction-limited rollers (:mod:`mecanum_gym.body_dynamics`).
+#: The body and four wheels on traction-limited rollers (:mod:`mecanum_gym.physics.traction`).
 DYNAMICS_TRACTION = 2
 
 # A measurement.
@@ -156,6 +170,23 @@ CFG_NOISE_HEADING = 9
 CFG_NOISE_WHEEL = 10
 CFG_SLIP_SUBSTEPS = 11
 CFG_SIZE = 12
+
+# The observation of one robot.
+OBS_POSE_ERROR = 0
+OBS_ERR_X = 0
+OBS_ERR_Y = 1
+OBS_ERR_PHI = 2
+OBS_COS_PHI = 3
+OBS_SIN_PHI = 4
+OBS_REF_VELOCITY = 5
+OBS_REF_ACCELERATION = 8
+OBS_WHEEL_SPEED = 11
+OBS_SIZE = 15
+#: What the measured wheel speeds are multiplied by in the observation: 20 rad/s (1.8 m/s of
+#: rolling) becomes 1.0, so that every entry is of order one for a learning agent.
+WHEEL_SPEED_SCALE = 0.05
+#: The largest float32: the bound of the observation's unbounded entries.
+FLOAT32_MAX = 3.4028234663852886e38
 
 # Status codes written by the step.
 STATUS_OK = 0

@@ -16,15 +16,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym import kernel, layout
-from mecanum_gym.body_dynamics import encode_body, encode_contact
-from mecanum_gym.info import INFO_FIELDS
-from mecanum_gym.jit import compiled
-from mecanum_gym.observation import OBS_SIZE
-from mecanum_gym.plant import Actuator, encode_plant, friction_rate, lag_rate, line_rate, whole_periods
-from mecanum_gym.plant_cache import PlantRowCache
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import EpisodeDraw, Scenario
+from mecanum_gym.envs.info import INFO_FIELDS
+from mecanum_gym.physics import kernel, layout
+from mecanum_gym.physics.jit import compiled
+from mecanum_gym.scenario.actuator import Actuator
+from mecanum_gym.scenario.plant import (
+    encode_body,
+    encode_contact,
+    encode_plant,
+    friction_rate,
+    lag_rate,
+    line_rate,
+    whole_periods,
+)
+from mecanum_gym.scenario.plant_cache import PlantRowCache
+from mecanum_gym.scenario.robot import RobotParams
+from mecanum_gym.scenario.scenarios import EpisodeDraw, Scenario
 from mecanum_gym.specs import check_real
 
 __all__ = [
@@ -88,7 +95,7 @@ class SimulationConfig:
     :param reward_effort_weight: ``c_u``, weight of the mean squared normalised torque.
     :param reward_rate_weight: ``c_du``, weight of the mean squared change of normalised torque.
     :param slip_substeps: steps of the slip model per physics step, each the implicit-explicit
-        midpoint rule (second order, :mod:`mecanum_gym.body_dynamics`); unused by the rigid models.
+        midpoint rule (second order, :mod:`mecanum_gym.physics.traction`); unused by the rigid models.
         The default, 4 (2.5 ms steps at the default period), keeps SMC and NNASMC on ``slippery``
         in the slip limit cycle they settle in with 64 (the README's section on slip has the
         figures); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
@@ -145,7 +152,7 @@ _REASON_OF_STATUS = np.array(
     [TERMINATION_REASONS.get(status) for status in range(max(TERMINATION_REASONS) + 1)], dtype=object
 )
 
-#: The arrays of :class:`~mecanum_gym.kernel.Batch` whose rows start an episode at zero.
+#: The arrays of :class:`~mecanum_gym.physics.kernel.Batch` whose rows start an episode at zero.
 _CLEARED_AT_START = (
     "state",
     "steps",
@@ -222,27 +229,27 @@ class BatchSimulator:
             traj=np.zeros((n, layout.TRAJ_COLS)),
             dist=np.zeros((n, k, layout.DIST_COLS)),
             keys=np.zeros(n, dtype=np.uint64),
-            obs=np.zeros((n, OBS_SIZE), dtype=np.float32),
+            obs=np.zeros((n, layout.OBS_SIZE), dtype=np.float32),
             reward=np.zeros(n),
             status=np.zeros(n, dtype=np.int64),
             ref_pose=np.zeros((n, 3)),
-            torque_command=np.zeros((n, 4)),
-            torque=np.zeros((n, 4)),
-            mean_dist=np.zeros((n, 4)),
-            mean_windowed=np.zeros((n, 4)),
+            torque_command=np.zeros((n, layout.NUM_WHEELS)),
+            torque=np.zeros((n, layout.NUM_WHEELS)),
+            mean_dist=np.zeros((n, layout.NUM_WHEELS)),
+            mean_windowed=np.zeros((n, layout.NUM_WHEELS)),
             saturated=np.zeros(n, dtype=bool),
-            delay_line=np.zeros((n, max_delay + 1, 4)),
+            delay_line=np.zeros((n, max_delay + 1, layout.NUM_WHEELS)),
             history=np.zeros((n, max_latency + 1, layout.MEASUREMENT_SIZE)),
-            encoder_count=np.zeros((n, 4)),
-            wheel_slip=np.zeros((n, 4)),
-            traction_force=np.zeros((n, 4)),
+            encoder_count=np.zeros((n, layout.NUM_WHEELS)),
+            wheel_slip=np.zeros((n, layout.NUM_WHEELS)),
+            traction_force=np.zeros((n, layout.NUM_WHEELS)),
         )
         self.robots: list[RobotParams | None] = [None] * n
         self._plant_rows = PlantRowCache()
         self.all_rows = np.ones(n, dtype=bool)
         # The kernel reads the action and the mask of active rows from these, so that its
         # arguments keep their types and its compiled code is called directly (see _kernels).
-        self._action = np.zeros((n, 4))
+        self._action = np.zeros((n, layout.NUM_WHEELS))
         self._active = np.zeros(n, dtype=bool)
         self._compiled: tuple[Callable[..., int], Callable[..., None]] | None = None
         self._info_rows: dict[int, list[tuple[str, NDArray[Any], bool]]] = {}
@@ -252,10 +259,11 @@ class BatchSimulator:
         return {**self.__dict__, "_compiled": None, "_info_rows": {}}
 
     def _kernels(self) -> tuple[Callable[..., int], Callable[..., None]]:
-        """The compiled :func:`~mecanum_gym.kernel.first_bad_action` and step for this batch's arrays.
+        """The compiled :func:`~mecanum_gym.physics.kernel.first_bad_action` and step for this batch's arrays.
 
         The step is called as ``step(rows, action, batch)``: the parallel kernel for a batch of
-        :data:`~mecanum_gym.kernel.PARALLEL_MIN_ROWS` rows or more, else the serial one over every row.
+        :data:`~mecanum_gym.physics.kernel.PARALLEL_MIN_ROWS` rows or more, else the serial one over
+        every row.
         """
         if self._compiled is None:
             b, rows, action = self.batch, self.all_rows, self._action
@@ -270,7 +278,7 @@ class BatchSimulator:
 
     @property
     def state(self) -> NDArray[np.float64]:
-        """``(N, STATE_SIZE)`` true states (layout ``S_*`` of :mod:`mecanum_gym.layout`)."""
+        """``(N, STATE_SIZE)`` true states (layout ``S_*`` of :mod:`mecanum_gym.physics.layout`)."""
         return self.batch.state
 
     @property
@@ -327,7 +335,7 @@ class BatchSimulator:
         """Start new episodes on ``rows`` from ``draws`` (robot at rest at the drawn pose).
 
         Every draw is checked before any row changes. Plant rows are made once per distinct plant
-        (:class:`~mecanum_gym.plant_cache.PlantRowCache`), and each array is written for all
+        (:class:`~mecanum_gym.scenario.plant_cache.PlantRowCache`), and each array is written for all
         rows at once.
 
         :raises ValueError: a draw whose disturbance table does not fit the scenario, of an
@@ -360,7 +368,7 @@ class BatchSimulator:
     def _plant_row(self, draw: EpisodeDraw) -> NDArray[np.float64]:
         """The plant row of ``draw`` but the contact's entries, from its robot, actuator and sensors alone.
 
-        Those are what :func:`~mecanum_gym.plant_cache.plant_key` reads: a row is kept by them.
+        Those are what :func:`~mecanum_gym.scenario.plant_cache.plant_key` reads: a row is kept by them.
 
         :raises ValueError: a robot or actuator RK4 cannot integrate stably at this config.
         """
@@ -379,9 +387,10 @@ class BatchSimulator:
         :raises ValueError: wrong shape, or a NaN or infinite entry in an active row (then no
             row is changed).
         """
-        if action.shape != (self.num_rows, 4):
+        size = layout.ACTION_SIZE
+        if action.shape != (self.num_rows, size):
             raise ValueError(
-                f"action must have shape {(self.num_rows, 4) if self.num_rows > 1 else (4,)} "
+                f"action must have shape {(self.num_rows, size) if self.num_rows > 1 else (size,)} "
                 f"(four normalised wheel torques), got {action.shape}"
             )
         first_bad_action, step = self._kernels()
@@ -407,13 +416,13 @@ class BatchSimulator:
         return self.batch.steps >= self.max_steps
 
     def info_arrays(self) -> dict[str, NDArray[Any]]:
-        """Every entry of :data:`~mecanum_gym.info.INFO_FIELDS` for all rows, ``(N, ...)`` views."""
+        """Every entry of :data:`~mecanum_gym.envs.info.INFO_FIELDS` for all rows, ``(N, ...)`` views."""
         b = self.batch
         values = {
             "time": b.steps * self.config.control_period,
             "pose": b.state[:, layout.S_POSE : layout.S_POSE + 3],
             "reference": b.ref_pose,
-            "wheel_speeds": b.state[:, layout.S_WHEEL_SPEED : layout.S_WHEEL_SPEED + 4],
+            "wheel_speeds": b.state[:, layout.S_WHEEL_SPEED : layout.S_WHEEL_SPEED + layout.NUM_WHEELS],
             "torque_command": b.torque_command,
             "torque": b.torque,
             "disturbance": b.mean_dist,

@@ -7,7 +7,7 @@ made, keyed by the exact float64 bits of what a row is made of (:func:`plant_key
 equal plant gets the same row bit for bit and any other value, even a zero of the other sign,
 gets a row of its own. The contact's entries (friction coefficient, slip scale, normal loads,
 drawn per episode on a slippery floor) are not part of a kept row: the simulator writes them
-for each episode (:func:`~mecanum_gym.body_dynamics.encode_contact`).
+for each episode (:func:`~mecanum_gym.scenario.plant.encode_contact`).
 """
 
 from __future__ import annotations
@@ -21,9 +21,10 @@ from operator import attrgetter
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.plant import Actuator, Sensors
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import EpisodeDraw
+from mecanum_gym.scenario.actuator import Actuator
+from mecanum_gym.scenario.robot import RobotParams
+from mecanum_gym.scenario.scenarios import EpisodeDraw
+from mecanum_gym.scenario.sensors import Sensors
 
 __all__ = ["PlantRowCache", "plant_key"]
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mecanum_gym.robot import RobotParams
+from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.specs import Range, check_fields, check_value, draw
 
 __all__ = ["ParameterUncertainty", "make_uncertainty"]

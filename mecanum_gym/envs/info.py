@@ -1,7 +1,7 @@
 """What the env's ``info`` holds: one table from which every consumer derives its keys.
 
 The single env's ``info``, the vector env's ``infos`` (each key with its ``_key`` mask) and the
-metrics' record fields (:data:`mecanum_gym.metrics.RECORD_FIELDS`) are built from
+metrics' record fields (:data:`mecanum_gym.evaluation.metrics.RECORD_FIELDS`) are built from
 :data:`INFO_FIELDS`, in its order. ``termination_reason`` is added at the end of a terminated
 episode.
 """

@@ -32,7 +32,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym import layout
+from mecanum_gym.physics import layout
 from mecanum_gym.specs import Named, Range, build, draw
 
 __all__ = [

@@ -27,7 +27,8 @@ idx  name            meaning                                     unit    bounds
 its bounds, is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the
 bound ``inf`` instead). The wheel speeds are scaled by :data:`WHEEL_SPEED_SCALE`
 (20 rad/s, 1.8 m/s of rolling, becomes 1.0) so that every entry is of order one for a learning
-agent; :func:`decode` undoes it.
+agent; :func:`decode` undoes it. The indices are named in :mod:`mecanum_gym.physics.layout`
+(``OBS_ERR_X``... ``OBS_WHEEL_SPEED``), where the kernel that writes the observation reads them.
 """
 
 from __future__ import annotations
@@ -38,6 +39,22 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
+
+from mecanum_gym.physics.layout import (
+    FLOAT32_MAX,
+    NUM_WHEELS,
+    OBS_COS_PHI,
+    OBS_ERR_PHI,
+    OBS_ERR_X,
+    OBS_ERR_Y,
+    OBS_POSE_ERROR,
+    OBS_REF_ACCELERATION,
+    OBS_REF_VELOCITY,
+    OBS_SIN_PHI,
+    OBS_SIZE,
+    OBS_WHEEL_SPEED,
+    WHEEL_SPEED_SCALE,
+)
 
 __all__ = [
     "FLOAT32_MAX",
@@ -54,20 +71,14 @@ OBSERVATION_NAMES: tuple[str, ...] = (
     "ref_vx", "ref_vy", "ref_w", "ref_ax", "ref_ay", "ref_alpha",
     "wheel_1", "wheel_2", "wheel_3", "wheel_4",
 )  # fmt: skip
-OBS_SIZE = len(OBSERVATION_NAMES)
-WHEEL_SPEED_SCALE = 0.05
-
-
-#: The bound of the f32max    entries, as Gymnasium's classic-control envs do it.
-FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def observation_space(error_bound: float) -> spaces.Box:
     """The float32 Box of the table above."""
     high = np.full(OBS_SIZE, FLOAT32_MAX, dtype=np.float32)
-    high[0:2] = error_bound
-    high[2] = math.pi
-    high[3:5] = 1.0
+    high[OBS_ERR_X] = high[OBS_ERR_Y] = error_bound
+    high[OBS_ERR_PHI] = math.pi
+    high[OBS_COS_PHI] = high[OBS_SIN_PHI] = 1.0
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -100,9 +111,9 @@ def decode(obs: NDArray[np.floating]) -> DecodedObservation:
             f"expected observations of shape (15,) or (B, 15) (MecanumTrack-v0 layout), got {batch.shape}"
         )
     return DecodedObservation(
-        pose_error=batch[:, 0:3],
-        heading=np.arctan2(batch[:, 4], batch[:, 3]),
-        ref_velocity=batch[:, 5:8],
-        ref_acceleration=batch[:, 8:11],
-        wheel_speeds=batch[:, 11:15] / WHEEL_SPEED_SCALE,
+        pose_error=batch[:, OBS_POSE_ERROR : OBS_POSE_ERROR + 3],
+        heading=np.arctan2(batch[:, OBS_SIN_PHI], batch[:, OBS_COS_PHI]),
+        ref_velocity=batch[:, OBS_REF_VELOCITY : OBS_REF_VELOCITY + 3],
+        ref_acceleration=batch[:, OBS_REF_ACCELERATION : OBS_REF_ACCELERATION + 3],
+        wheel_speeds=batch[:, OBS_WHEEL_SPEED : OBS_WHEEL_SPEED + NUM_WHEELS] / WHEEL_SPEED_SCALE,
     )

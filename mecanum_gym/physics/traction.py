@@ -1,24 +1,16 @@
-"""Compiled body models beside the paper's: the Newton-Euler rigid body and the slip model.
+"""Compiled slip model: the body and four free wheels on traction-limited rollers.
 
-Both are update functions of the shape of :mod:`mecanum_gym.dynamics`, ``f(t, x, u, plant, out)``
-(layouts ``S_*``, ``U_*``, ``P_*`` of :mod:`mecanum_gym.layout`), called after the actuator's part
-has written the motor torques to ``out[S_IMPULSE:]``. The net wheel torque is that motor torque
-minus the disturbance plus the dry friction of the inputs.
+The model and its friction curve are described with its data, :mod:`mecanum_gym.scenario.traction`.
+Its functions are update functions of the shape of :mod:`mecanum_gym.physics.dynamics`, ``f(t, x,
+u, plant, out)`` (layouts ``S_*``, ``U_*``, ``P_*`` of :mod:`mecanum_gym.physics.layout`), called
+after the actuator's part has written the motor torques to ``out[S_IMPULSE:]``.
 
-``newton_euler``: the body on rollers that never slip. Three degrees of freedom, wheel speeds
-``qdot = J v``, the body-frame velocity-product terms, the wheels' inertia and friction reflected
-through ``J``:
-
-    (M_b + I_w J^T J) vdot + m w_z (-v_y, v_x, 0) = J^T (u - tau_d - D J v),   M_b = diag(m, m, I_z).
-
-The wheel speeds are integrated as ``J vdot``, so that they stay ``J v``.
-
-``traction``: the body and four free wheels, coupled by the contact forces along the roller axes
-(:mod:`mecanum_gym.traction` has the equations and the friction curve). The contact is stiff
-(``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of 10 ms)
-and switches between sticking and sliding within a period. It is integrated by the implicit-explicit
-midpoint rule (:func:`traction_midpoint_stage`, :func:`traction_midpoint_end`): the contact forces
-implicitly, at the step's midpoint, the rest explicitly, by the explicit midpoint rule:
+The body and the four wheels are coupled by the contact forces along the roller axes. The contact
+is stiff (``mu N / s_0`` over the reflected inertia is 10^3-10^5 1/s against a control period of
+10 ms) and switches between sticking and sliding within a period. It is integrated by the
+implicit-explicit midpoint rule (:func:`traction_midpoint_stage`, :func:`traction_midpoint_end`):
+the contact forces implicitly, at the step's midpoint, the rest explicitly, by the explicit
+midpoint rule:
 
     Y = y + (h / 2) f(y) + (h / 2) B f_c(P Y),   y+ = y + h f(Y) + h B f_c(P Y),
 
@@ -39,9 +31,8 @@ so it has one solution, which :func:`solve_contact` finds by Newton's method wit
 on ``Phi``. The velocity-product terms are applied as a rotation of ``(v_x, v_y)``, orthogonal
 exactly (:func:`_rotate_velocity`), which keeps their power zero, as in the equations.
 
-The ground's force along each roller axis is integrated in ``S_GROUND_IMPULSE``: by the slip
-model's step under ``traction`` (the force at the end of each step), as the rate that the rigid
-models write, the wheel balance ``I_w qddot = u - tau_d - D qdot - (R / sqrt2) f``, under them.
+The ground's force along each roller axis is integrated in ``S_GROUND_IMPULSE`` by the slip
+model's step (the force at the end of each step).
 """
 
 from __future__ import annotations
@@ -49,36 +40,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
-from mecanum_gym.jit import njit
-from mecanum_gym.layout import (
-    DYNAMICS_TRACTION,
+from mecanum_gym.physics.jit import inlined, jitted
+from mecanum_gym.physics.layout import (
+    NUM_WHEELS,
     P_CONTACT_GAIN,
     P_CONTACT_GAIN_INV,
-    P_DYNAMICS,
     P_FRICTION,
-    P_INERTIA,
     P_LEVER,
     P_LOADS,
     P_MASS,
     P_MU,
     P_RADIUS,
-    P_RIGID_INV,
     P_SLIP_SCALE,
     P_WHEEL_INERTIA,
     P_YAW_INERTIA,
     S_BODY_VELOCITY,
     S_GROUND_IMPULSE,
-    S_IMPULSE,
-    S_PHI,
     S_WHEEL_SPEED,
-    S_X,
-    S_Y,
-    U_DISTURBANCE,
-    U_DRY_FRICTION,
 )
-from mecanum_gym.robot import RobotParams, inverse_kinematics_matrix
+from mecanum_gym.physics.robot import net_torque, pose_rates
 
 __all__ = [
     "CONTACT_FORCE",
@@ -89,10 +70,6 @@ __all__ = [
     "CONTACT_TOLERANCE",
     "STEP_SCRATCH",
     "contact_at",
-    "encode_body",
-    "encode_contact",
-    "ground_force_of_wheels",
-    "newton_euler_derivative",
     "slip_velocity",
     "solve_contact",
     "traction_derivative",
@@ -123,73 +100,8 @@ ARMIJO = 1e-4
 _V = S_BODY_VELOCITY
 _W = S_WHEEL_SPEED
 
-_jit = njit(fastmath=False, nogil=True)
-#: The slip model's step and its contact solve, inlined into their callers (a call passes every
-#: array argument as a reference-counted struct, which costs more than their arithmetic).
-_inline = njit(fastmath=False, nogil=True, inline="always")
 
-
-def encode_body(
-    robot: RobotParams,
-    row: NDArray[np.float64],
-    friction_coefficient: float = 0.0,
-    slip_velocity_scale: float = 1.0,
-    loads: NDArray[np.float64] | None = None,
-) -> None:
-    """Write the body models' part of the plant row ``row`` (``P_MASS`` to ``P_CONTACT_GAIN_INV``).
-
-    For a ``traction`` row (``P_DYNAMICS`` already set) ``P_INERTIA`` becomes ``I_w I``: the dry
-    friction acts on each wheel alone (:func:`~mecanum_gym.actuator.coulomb_step`). The contact's
-    entries are :func:`encode_contact`'s; the rest depends on the robot alone.
-
-    :param robot: the true robot.
-    :param row: the plant row.
-    :param friction_coefficient: ``mu`` (``traction`` only).
-    :param slip_velocity_scale: ``s_0``, m/s (``traction`` only).
-    :param loads: normal loads of wheels 1 to 4, N (``traction`` only).
-    """
-    row[P_MASS] = robot.mass
-    row[P_YAW_INERTIA] = robot.yaw_inertia
-    row[P_WHEEL_INERTIA] = robot.wheel_inertia
-    row[P_RADIUS] = robot.wheel_radius
-    row[P_LEVER] = robot.lever
-    encode_contact(row, friction_coefficient, slip_velocity_scale, loads)
-    jac = inverse_kinematics_matrix(robot)
-    body_mass = np.diag([robot.mass, robot.mass, robot.yaw_inertia])
-    row[P_RIGID_INV : P_RIGID_INV + 9] = np.linalg.inv(body_mass + robot.wheel_inertia * jac.T @ jac).ravel()
-    gain = jac @ np.linalg.inv(body_mass) @ jac.T + np.eye(4) / robot.wheel_inertia
-    gain *= 0.5 * robot.wheel_radius**2
-    row[P_CONTACT_GAIN : P_CONTACT_GAIN + 16] = gain.ravel()
-    row[P_CONTACT_GAIN_INV : P_CONTACT_GAIN_INV + 16] = np.linalg.inv(gain).ravel()
-    if row[P_DYNAMICS] == DYNAMICS_TRACTION:  # each wheel alone carries its dry friction
-        row[P_INERTIA : P_INERTIA + 16] = (robot.wheel_inertia * np.eye(4)).ravel()
-
-
-def encode_contact(
-    row: NDArray[np.float64],
-    friction_coefficient: float = 0.0,
-    slip_velocity_scale: float = 1.0,
-    loads: NDArray[np.float64] | None = None,
-) -> None:
-    """Write the contact's entries of the plant row ``row``: ``P_MU``, ``P_SLIP_SCALE``, ``P_LOADS``.
-
-    :param row: the plant row.
-    :param friction_coefficient: ``mu``.
-    :param slip_velocity_scale: ``s_0``, m/s.
-    :param loads: normal loads of wheels 1 to 4, N (None: 0).
-    """
-    row[P_MU] = friction_coefficient
-    row[P_SLIP_SCALE] = slip_velocity_scale
-    row[P_LOADS : P_LOADS + 4] = np.zeros(4) if loads is None else loads
-
-
-@_inline
-def _net_torque(j: int, u: np.ndarray, out: np.ndarray) -> float:
-    """Wheel ``j``'s motor torque (already in ``out[S_IMPULSE:]``) minus disturbance plus dry friction."""
-    return out[S_IMPULSE + j] - u[U_DISTURBANCE + j] + u[U_DRY_FRICTION + j]
-
-
-@_inline
+@inlined
 def _slip_at(x: np.ndarray, plant: np.ndarray, out: np.ndarray, at: int) -> None:
     """``out[at:at+4] = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis."""
     vx, vy, kw = x[_V], x[_V + 1], plant[P_LEVER] * x[_V + 2]
@@ -199,62 +111,13 @@ def _slip_at(x: np.ndarray, plant: np.ndarray, out: np.ndarray, at: int) -> None
     out[at + 3] = _SQRT1_2 * (vx + vy + kw) - plant[P_RADIUS] * _SQRT1_2 * x[_W + 3]
 
 
-@_inline
+@inlined
 def slip_velocity(x: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """``out = (R / sqrt2) (J v - qdot)``: each contact point's velocity along its roller axis, m/s."""
     _slip_at(x, plant, out, 0)
 
 
-@_inline
-def _pose_rates(x: np.ndarray, out: np.ndarray) -> None:
-    """``out[pose] = Rot(phi) v``."""
-    c, sn = math.cos(x[S_PHI]), math.sin(x[S_PHI])
-    out[S_X] = c * x[_V] - sn * x[_V + 1]
-    out[S_Y] = sn * x[_V] + c * x[_V + 1]
-    out[S_PHI] = x[_V + 2]
-
-
-@_jit
-def ground_force_of_wheels(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """``out[S_GROUND_IMPULSE:] = (sqrt2 / R) (u - tau_d - D qdot - I_w qddot)`` of rigid rollers."""
-    arm = math.sqrt(2.0) / plant[P_RADIUS]
-    d, iw = plant[P_FRICTION], plant[P_WHEEL_INERTIA]
-    for j in range(4):
-        out[S_GROUND_IMPULSE + j] = arm * (_net_torque(j, u, out) - d * x[_W + j] - iw * out[_W + j])
-
-
-@_jit
-def newton_euler_derivative(
-    t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray
-) -> None:
-    """The rigid body on no-slip rollers: the rates of the body velocity, wheel speeds and pose."""
-    vx, vy, w = x[_V], x[_V + 1], x[_V + 2]
-    m, d, k = plant[P_MASS], plant[P_FRICTION], plant[P_LEVER]
-    inv_r = 1.0 / plant[P_RADIUS]
-    kw = k * w
-    # the wheels' net torques u - tau_d - D J v, J^T of them, minus the velocity products
-    t1 = _net_torque(0, u, out) - d * (-vx + vy + kw) * inv_r
-    t2 = _net_torque(1, u, out) - d * (vx + vy - kw) * inv_r
-    t3 = _net_torque(2, u, out) - d * (-vx + vy - kw) * inv_r
-    t4 = _net_torque(3, u, out) - d * (vx + vy + kw) * inv_r
-    gx = (-t1 + t2 - t3 + t4) * inv_r + m * w * vy
-    gy = (t1 + t2 + t3 + t4) * inv_r - m * w * vx
-    gw = (t1 - t2 - t3 + t4) * k * inv_r
-    i = P_RIGID_INV
-    ax = plant[i] * gx + plant[i + 1] * gy + plant[i + 2] * gw
-    ay = plant[i + 3] * gx + plant[i + 4] * gy + plant[i + 5] * gw
-    aw = plant[i + 6] * gx + plant[i + 7] * gy + plant[i + 8] * gw
-    out[_V], out[_V + 1], out[_V + 2] = ax, ay, aw
-    kaw = k * aw
-    out[_W] = (-ax + ay + kaw) * inv_r
-    out[_W + 1] = (ax + ay - kaw) * inv_r
-    out[_W + 2] = (-ax + ay - kaw) * inv_r
-    out[_W + 3] = (ax + ay + kaw) * inv_r
-    _pose_rates(x, out)
-    ground_force_of_wheels(x, u, plant, out)
-
-
-@_inline
+@inlined
 def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np.ndarray) -> None:
     """``out += B f``: the accelerations that the roller-axis forces ``f = force[at:at+4]`` give."""
     f1, f2, f3, f4 = force[at], force[at + 1], force[at + 2], force[at + 3]
@@ -262,11 +125,11 @@ def _add_contact_response(force: np.ndarray, at: int, plant: np.ndarray, out: np
     out[_V + 1] += _SQRT1_2 * (f1 + f2 + f3 + f4) / plant[P_MASS]
     out[_V + 2] += _SQRT1_2 * plant[P_LEVER] * (f1 - f2 - f3 + f4) / plant[P_YAW_INERTIA]
     arm = plant[P_RADIUS] * _SQRT1_2 / plant[P_WHEEL_INERTIA]
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         out[_W + i] -= arm * force[at + i]
 
 
-@_inline
+@inlined
 def traction_rates(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The body and four wheels with slip, without the contact forces: the step's explicit part.
 
@@ -280,15 +143,15 @@ def traction_rates(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, ou
     out[_V + 1] = -x[_V + 2] * x[_V]
     out[_V + 2] = 0.0
     iw, d = plant[P_WHEEL_INERTIA], plant[P_FRICTION]
-    for i in range(4):
-        out[_W + i] = (_net_torque(i, u, out) - d * x[_W + i]) / iw
+    for i in range(NUM_WHEELS):
+        out[_W + i] = (net_torque(i, u, out) - d * x[_W + i]) / iw
         out[S_GROUND_IMPULSE + i] = 0.0
-    _pose_rates(x, out)
+    pose_rates(x, out)
 
 
-@_jit
+@jitted
 def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
-    """:func:`traction_rates` compiled on its own, for :func:`mecanum_gym.dynamics.derivative`.
+    """:func:`traction_rates` compiled on its own, for :func:`mecanum_gym.physics.dynamics.derivative`.
 
     The slip model's integrator calls :func:`traction_rates` inline (a call passes every array as a
     reference-counted struct, which costs more than the arithmetic).
@@ -296,7 +159,7 @@ def traction_derivative(t: float, x: np.ndarray, u: np.ndarray, plant: np.ndarra
     traction_rates(t, x, u, plant, out)
 
 
-@_inline
+@inlined
 def _log_cosh_change(a: float, delta: float) -> float:
     """``log cosh(a + delta) - log cosh(a)``, without the cancellation of the difference.
 
@@ -312,7 +175,7 @@ def _log_cosh_change(a: float, delta: float) -> float:
     return math.log1p(2.0 * half * half + math.tanh(a) * math.sinh(delta))
 
 
-@_inline
+@inlined
 def _force_and_slope(slip: float, bound: float, inv_scale: float) -> tuple[float, float]:
     """One wheel's contact force ``-bound tanh(slip / s_0)`` and its slope ``-(bound / s_0) (1 - tanh^2)``.
 
@@ -331,31 +194,31 @@ def _force_and_slope(slip: float, bound: float, inv_scale: float) -> tuple[float
 Vector = tuple[float, float, float, float]
 
 
-@_inline
+@inlined
 def _vector(a: np.ndarray, at: int) -> Vector:
     """``a[at:at+4]`` as a tuple."""
     return a[at], a[at + 1], a[at + 2], a[at + 3]
 
 
-@_inline
+@inlined
 def _matrix(a: np.ndarray, at: int) -> tuple[float, ...]:
     """The row-major 4x4 matrix ``a[at:at+16]`` as a 16-tuple."""
     return _vector(a, at) + _vector(a, at + 4) + _vector(a, at + 8) + _vector(a, at + 12)
 
 
-@_inline
+@inlined
 def _store(a: np.ndarray, at: int, v: Vector) -> None:
     """``a[at:at+4] = v``."""
     a[at], a[at + 1], a[at + 2], a[at + 3] = v
 
 
-@_inline
+@inlined
 def _dot(a: Vector, b: Vector) -> float:
     """``a . b``, summed from 0 in index order."""
     return 0.0 + a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 
 
-@_inline
+@inlined
 def _times(m: tuple[float, ...], v: Vector) -> Vector:
     """``m v`` of the row-major 16-tuple ``m``, each entry summed from 0 in column order."""
     return (
@@ -366,14 +229,14 @@ def _times(m: tuple[float, ...], v: Vector) -> Vector:
     )
 
 
-@_inline
+@inlined
 def _bounds(plant: np.ndarray) -> Vector:
     """``mu N_i`` of each wheel: the largest force its contact can carry."""
     mu, loads = plant[P_MU], _vector(plant, P_LOADS)
     return mu * loads[0], mu * loads[1], mu * loads[2], mu * loads[3]
 
 
-@_inline
+@inlined
 def _forces(s: Vector, bound: Vector, inv_scale: float) -> tuple[Vector, Vector]:
     """The contact forces at the slips ``s`` and their slopes (:func:`_force_and_slope` of each wheel)."""
     f0, g0 = _force_and_slope(s[0], bound[0], inv_scale)
@@ -383,7 +246,7 @@ def _forces(s: Vector, bound: Vector, inv_scale: float) -> tuple[Vector, Vector]
     return (f0, f1, f2, f3), (g0, g1, g2, g3)
 
 
-@_inline
+@inlined
 def _contact_residual(
     s: Vector, c: Vector, f: Vector, gain: tuple[float, ...], h: float
 ) -> tuple[Vector, float]:
@@ -394,7 +257,7 @@ def _contact_residual(
     return r, largest
 
 
-@_inline
+@inlined
 def _newton_step(h: float, k: tuple[float, ...], g: Vector, r: Vector) -> Vector:
     """The step ``d`` that solves ``(I - h K0 G) d = -r`` (``k`` is ``K0``, ``G = diag(g)``).
 
@@ -435,7 +298,7 @@ def _newton_step(h: float, k: tuple[float, ...], g: Vector, r: Vector) -> Vector
     return d0, d1, d2, d3
 
 
-@_inline
+@inlined
 def _line_search(h: float, plant: np.ndarray, s: Vector, d: Vector, r: Vector, f: Vector) -> float:
     """The fraction ``2^-k`` of the Newton step ``d`` from ``s`` at which ``Phi`` falls by Armijo's rule.
 
@@ -450,7 +313,7 @@ def _line_search(h: float, plant: np.ndarray, s: Vector, d: Vector, r: Vector, f
     step = 1.0
     for _ in range(LINE_SEARCH_HALVINGS):
         fall = step * (slope + h * along) + 0.5 * step * step * curvature
-        for i in range(4):
+        for i in range(NUM_WHEELS):
             change = _log_cosh_change(s[i] * inv_scale, step * d[i] * inv_scale)
             fall += h * mu * plant[P_LOADS + i] * scale * change
         if fall <= ARMIJO * step * slope:
@@ -459,7 +322,7 @@ def _line_search(h: float, plant: np.ndarray, s: Vector, d: Vector, r: Vector, f
     return step
 
 
-@_inline
+@inlined
 def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
     """The slips that solve ``s = c + h K0 f_c(s)``, their forces and slopes, in ``work``, from a guess.
 
@@ -502,7 +365,7 @@ def solve_contact(h: float, plant: np.ndarray, work: np.ndarray) -> None:
     _store(work, CONTACT_SLOPE, g)
 
 
-@_inline
+@inlined
 def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
     """The slips at ``x``, their forces and slopes, into ``work``: a guess for :func:`solve_contact`."""
     _slip_at(x, plant, work, CONTACT_SLIP)
@@ -511,7 +374,7 @@ def contact_at(x: np.ndarray, plant: np.ndarray, work: np.ndarray) -> None:
     _store(work, CONTACT_SLOPE, g)
 
 
-@_inline
+@inlined
 def _rotate_velocity(x: np.ndarray, w: float, h: float) -> None:
     """Rotate ``x``'s ``(v_x, v_y)`` by ``-w h``: the velocity-product terms over ``h`` at yaw rate ``w``.
 
@@ -527,7 +390,7 @@ def _rotate_velocity(x: np.ndarray, w: float, h: float) -> None:
     x[_V + 1] = -sn * vx + c * vy
 
 
-@_inline
+@inlined
 def traction_midpoint_stage(
     x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
 ) -> None:
@@ -546,12 +409,12 @@ def traction_midpoint_stage(
     _rotate_velocity(stage, x[_V + 2], half)
     _slip_at(stage, plant, work, CONTACT_TARGET)  # P Y*: the slips without the forces of the step
     solve_contact(half, plant, work)
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         work[_IMPULSE + i] = half * work[CONTACT_FORCE + i]
     _add_contact_response(work, _IMPULSE, plant, stage)
 
 
-@_inline
+@inlined
 def traction_midpoint_end(
     x: np.ndarray, rates: np.ndarray, h: float, plant: np.ndarray, work: np.ndarray, stage: np.ndarray
 ) -> None:
@@ -567,7 +430,7 @@ def traction_midpoint_end(
     # the velocity products as the rotation by Y's yaw rate, in two halves about the contact's impulse
     x[_V], x[_V + 1] = vx, vy
     _rotate_velocity(x, stage[_V + 2], 0.5 * h)
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         work[_IMPULSE + i] = h * work[CONTACT_FORCE + i]
         x[S_GROUND_IMPULSE + i] += work[_IMPULSE + i]
     _add_contact_response(work, _IMPULSE, plant, x)

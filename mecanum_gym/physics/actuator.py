@@ -13,8 +13,9 @@ import math
 
 import numpy as np
 
-from mecanum_gym.jit import njit
-from mecanum_gym.layout import (
+from mecanum_gym.physics.jit import inlined, jitted
+from mecanum_gym.physics.layout import (
+    NUM_WHEELS,
     P_COULOMB,
     P_DELAY_STEPS,
     P_INERTIA,
@@ -38,13 +39,8 @@ COULOMB_SWEEPS_PER_SOLVE = 2
 #: The four wheel speeds at the start of a dry-friction step.
 Speeds = tuple[float, float, float, float]
 
-_jit = njit(fastmath=False, nogil=True)
-#: Small functions on the RK4 path, inlined into their callers (a call passes every array
-#: argument as a reference-counted struct, which costs more than their arithmetic).
-_inline = njit(fastmath=False, nogil=True, inline="always")
 
-
-@_jit
+@jitted
 def delayed_command(
     line: np.ndarray, step: np.int64, plant: np.ndarray, command: np.ndarray, out: np.ndarray
 ) -> None:
@@ -55,18 +51,18 @@ def delayed_command(
     """
     k = int(plant[P_DELAY_STEPS])
     if k == 0:
-        for j in range(4):
+        for j in range(NUM_WHEELS):
             out[j] = command[j]
         return
     size = line.shape[0]
     slot = step % size
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         line[slot, j] = command[j]
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         out[j] = line[(step - k) % size, j] if step >= k else 0.0
 
 
-@_jit
+@jitted
 def torque_speed_line(torque: float, speed: float, plant: np.ndarray) -> float:
     """``torque`` limited by the DC motor's torque-speed line at wheel ``speed``.
 
@@ -80,7 +76,7 @@ def torque_speed_line(torque: float, speed: float, plant: np.ndarray) -> float:
     return min(torque, available) if torque > 0.0 else max(torque, -available)
 
 
-@_inline
+@inlined
 def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np.ndarray) -> None:
     """The actuator's part of ``dx/dt``; writes the motor torque of each wheel to ``out[S_IMPULSE:]``.
 
@@ -91,7 +87,7 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
     """
     tau = plant[P_TIME_CONSTANT]
     line = plant[P_NO_LOAD_SPEED] > 0.0
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         if tau > 0.0:
             applied = x[S_MOTOR_TORQUE + j]
             out[S_MOTOR_TORQUE + j] = (u[U_TORQUE + j] - applied) / tau
@@ -103,7 +99,7 @@ def actuator_derivative(x: np.ndarray, u: np.ndarray, plant: np.ndarray, out: np
         out[S_WHEEL_ANGLE + j] = speed
 
 
-@_inline
+@inlined
 def _soft_thresholded(g: float, threshold: float, m: float) -> float:
     """``copysign(max(|g| - threshold, 0), g) / m`` for ``threshold > 0``, bit for bit.
 
@@ -119,15 +115,15 @@ def _soft_thresholded(g: float, threshold: float, m: float) -> float:
     return numerator / m
 
 
-@_inline
+@inlined
 def _descent_sweep(x: np.ndarray, start: Speeds, plant: np.ndarray, threshold: float) -> float:
     """One sweep of coordinate descent on the wheel speeds; returns the largest change of a speed."""
     change = 0.0
-    for j in range(4):
+    for j in range(NUM_WHEELS):
         # g = M_jj w*_j - sum_{k != j} M_jk (w_k - w*_k) = (M w*)_j - sum_{k != j} M_jk w_k
         g = 0.0
-        for k in range(4):
-            m = plant[P_INERTIA + 4 * j + k]
+        for k in range(NUM_WHEELS):
+            m = plant[P_INERTIA + NUM_WHEELS * j + k]
             g += m * start[k]
             if k != j:
                 g -= m * x[S_WHEEL_SPEED + k]
@@ -137,7 +133,7 @@ def _descent_sweep(x: np.ndarray, start: Speeds, plant: np.ndarray, threshold: f
     return change
 
 
-@_inline
+@inlined
 def _solve_active_set(
     x: np.ndarray, start: Speeds, plant: np.ndarray, threshold: float, scratch: np.ndarray
 ) -> bool:
@@ -151,43 +147,43 @@ def _solve_active_set(
     ``scratch`` holds 20 numbers.
     """
     a, b = scratch[:16], scratch[16:20]
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         free = x[S_WHEEL_SPEED + i] != 0.0
         r = 0.0
-        for k in range(4):
-            m = plant[P_INERTIA + 4 * i + k]
+        for k in range(NUM_WHEELS):
+            m = plant[P_INERTIA + NUM_WHEELS * i + k]
             r += m * start[k]
-            a[4 * i + k] = m if free and x[S_WHEEL_SPEED + k] != 0.0 else (1.0 if i == k else 0.0)
+            a[NUM_WHEELS * i + k] = m if free and x[S_WHEEL_SPEED + k] != 0.0 else (1.0 if i == k else 0.0)
         b[i] = (r - threshold if x[S_WHEEL_SPEED + i] > 0.0 else r + threshold) if free else 0.0
     for p in range(3):
-        for i in range(p + 1, 4):
+        for i in range(p + 1, NUM_WHEELS):
             f = a[4 * i + p] / a[5 * p]
-            for k in range(p + 1, 4):
-                a[4 * i + k] -= f * a[4 * p + k]
+            for k in range(p + 1, NUM_WHEELS):
+                a[NUM_WHEELS * i + k] -= f * a[NUM_WHEELS * p + k]
             b[i] -= f * b[p]
     for i in range(3, -1, -1):
         v = b[i]
-        for k in range(i + 1, 4):
-            v -= a[4 * i + k] * b[k]
+        for k in range(i + 1, NUM_WHEELS):
+            v -= a[NUM_WHEELS * i + k] * b[k]
         b[i] = v / a[5 * i]
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         w = x[S_WHEEL_SPEED + i]
         if w != 0.0:
             if b[i] == 0.0 or (b[i] > 0.0) != (w > 0.0):
                 return False
         else:
             g = 0.0
-            for k in range(4):
-                g += plant[P_INERTIA + 4 * i + k] * (start[k] - b[k])
+            for k in range(NUM_WHEELS):
+                g += plant[P_INERTIA + NUM_WHEELS * i + k] * (start[k] - b[k])
             if abs(g) > threshold:
                 return False
-    for i in range(4):
+    for i in range(NUM_WHEELS):
         if x[S_WHEEL_SPEED + i] != 0.0:
             x[S_WHEEL_SPEED + i] = b[i]
     return True
 
 
-@_jit
+@jitted
 def coulomb_step(x: np.ndarray, plant: np.ndarray, h: float, scratch: np.ndarray) -> None:
     """Dry friction over a step of ``h`` seconds, as an implicit (proximal) step on the wheel speeds.
 

@@ -10,7 +10,10 @@ numba keeps a function's compiled code while the function's own file is unchange
 also holds what it inlined or called from the package's other files: after an edit or a ``git
 pull`` that changes only those, it would run the old physics. So the package's functions are
 cached under the stamp of the whole package (:func:`package_stamp`, a digest of every module of
-``mecanum_gym``): any change of any module compiles them again.
+``mecanum_gym`` and of its subpackages): any change of any module compiles them again.
+
+:data:`jitted` and :data:`inlined` are the two decorators of the physics: compiled on its own, or
+inlined into the caller.
 
 :func:`compiled` looks up, once, the machine code a dispatcher runs for given argument types: a
 caller that passes arguments of those same types at every call (the simulator passes its own
@@ -39,17 +42,18 @@ from numba.core import caching, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["borrowed", "compiled", "host_cpu", "njit", "package_stamp"]
+__all__ = ["borrowed", "compiled", "host_cpu", "inlined", "jitted", "njit", "package_stamp"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 _warned = False
-_PACKAGE = Path(__file__).resolve().parent
+#: The folder of ``mecanum_gym``, whose every module stamps the cached functions.
+_PACKAGE = Path(__file__).resolve().parents[1]
 
 
 @functools.cache
 def _digest(files: tuple[tuple[str, int, int], ...]) -> bytes:
-    """SHA-256 of the names and contents of ``files`` (name, mtime, size: the key of the memo)."""
+    """SHA-256 of the names and contents of ``files`` (path in the package, mtime, size: the memo's key)."""
     digest = hashlib.sha256()
     for name, _, _ in files:
         digest.update(name.encode() + b"\0" + (_PACKAGE / name).read_bytes())
@@ -85,9 +89,17 @@ def host_cpu() -> str:
 
 
 def package_stamp() -> bytes:
-    """A digest of every module of ``mecanum_gym``: the source stamp of each of its cached functions."""
-    files = sorted(_PACKAGE.glob("*.py"))
-    return _digest(tuple((path.name, path.stat().st_mtime_ns, path.stat().st_size) for path in files))
+    """A digest of every module of ``mecanum_gym`` and its subpackages: the source stamp of the cache.
+
+    The modules are named by their path in the package, so that moving one changes the stamp too.
+    """
+    files = sorted(_PACKAGE.rglob("*.py"))
+    return _digest(
+        tuple(
+            (path.relative_to(_PACKAGE).as_posix(), path.stat().st_mtime_ns, path.stat().st_size)
+            for path in files
+        )
+    )
 
 
 class _PackageStamped:
@@ -95,7 +107,7 @@ class _PackageStamped:
 
     @classmethod
     def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if Path(py_file).resolve().parent != _PACKAGE:
+        if not Path(py_file).resolve().is_relative_to(_PACKAGE):
             return None
         return super().from_function(py_func, py_file)  # type: ignore[misc]
 
@@ -122,6 +134,7 @@ def njit(**options: Any) -> Callable[[F], F]:
     """
 
     def decorate(function: F) -> F:
+        """``function`` compiled with these options (and cached, where a cache folder is writable)."""
         global _warned
         try:
             return numba.njit(cache=True, **options)(function)
@@ -139,6 +152,14 @@ def njit(**options: Any) -> Callable[[F], F]:
             return numba.njit(cache=False, **options)(function)
 
     return decorate
+
+
+#: The physics' compiled functions: IEEE arithmetic as written (no fast-math: the traces are bit for
+#: bit), without the GIL.
+jitted = njit(fastmath=False, nogil=True)
+#: Small functions on the RK4 path, inlined into their callers (a call passes every array
+#: argument as a reference-counted struct, which costs more than their arithmetic).
+inlined = njit(fastmath=False, nogil=True, inline="always")
 
 
 def compiled(function: Callable[..., Any], *args: Any) -> Callable[..., Any]:

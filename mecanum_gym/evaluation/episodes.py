@@ -20,12 +20,17 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.info import INFO_FIELDS
-from mecanum_gym.interface import ControlInterface
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, RECORD_FIELDS, aggregate_metrics, batch_metrics
-from mecanum_gym.robot import RobotParams
-from mecanum_gym.scenarios import Scenario
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.envs.info import INFO_FIELDS
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.evaluation.metrics import (
+    DEFAULT_SETTLE_TIME,
+    RECORD_FIELDS,
+    aggregate_metrics,
+    batch_metrics,
+)
+from mecanum_gym.scenario.robot import RobotParams
+from mecanum_gym.scenario.scenarios import Scenario
 
 __all__ = ["EvaluationResult", "Policy", "PolicyFactory", "check_seeds", "evaluate"]
 
@@ -46,7 +51,7 @@ class Policy(Protocol):
 
 
 PolicyFactory = Callable[[ControlInterface], Policy]
-"""Builds a policy for an env (from what :class:`mecanum_gym.interface.ControlInterface` tells)."""
+"""Builds a policy for an env (from what :class:`mecanum_gym.envs.interface.ControlInterface` tells)."""
 
 _RESERVED_ENV_KWARGS = ("num_envs", "scenario", "render_mode")
 
@@ -57,11 +62,11 @@ class EvaluationResult:
 
     :param scenario: the scenario as run (with the ``env_kwargs`` overrides).
     :param seeds: the seeds, in the order of the episodes.
-    :param episodes: ``{metric: value}`` of each episode (see :mod:`mecanum_gym.metrics`).
-    :param summary: :func:`mecanum_gym.metrics.aggregate_metrics` of the episodes.
+    :param episodes: ``{metric: value}`` of each episode (see :mod:`mecanum_gym.evaluation.metrics`).
+    :param summary: :func:`mecanum_gym.evaluation.metrics.aggregate_metrics` of the episodes.
     :param robots: the true robot of each episode.
     :param records: if asked for, the ``info`` records of every episode, each field padded to
-        ``(num_episodes, max_steps + 1, ...)`` (see :data:`mecanum_gym.metrics.RECORD_FIELDS`),
+        ``(num_episodes, max_steps + 1, ...)`` (see :data:`mecanum_gym.evaluation.metrics.RECORD_FIELDS`),
         with ``length`` ``(num_episodes,)`` the number of valid records and ``terminated``.
     """
 
@@ -121,7 +126,7 @@ def evaluate(
 ) -> EvaluationResult:
     """Run ``policy`` on ``scenario`` for one episode per seed and score the episodes.
 
-    The episodes run side by side in a :class:`mecanum_gym.vector_env.MecanumTrackVectorEnv`;
+    The episodes run side by side in a :class:`mecanum_gym.envs.vector_env.MecanumTrackVectorEnv`;
     each is recorded from its reset to its end (truncation or early termination), nothing after.
     The policy gets ``episode_start`` true at the first step. A step with a torque at the
     scenario's limit counts as saturated.
@@ -132,8 +137,8 @@ def evaluate(
     :param env_kwargs: other arguments of the env: ``control_period``, ``physics_substeps``,
         scenario overrides such as ``duration``...
     :param deterministic: passed to ``policy.predict``.
-    :param settle_time: see :func:`mecanum_gym.metrics.episode_metrics`.
-    :param disturbance_window: see :func:`mecanum_gym.metrics.episode_metrics`.
+    :param settle_time: see :func:`mecanum_gym.evaluation.metrics.episode_metrics`.
+    :param disturbance_window: see :func:`mecanum_gym.evaluation.metrics.episode_metrics`.
     :param keep_records: keep every episode's ``info`` records in the result.
     :raises ValueError: an unknown scenario or env argument, bad seeds, an object that is no
         policy, or bad metric options.

@@ -30,7 +30,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mecanum_gym import layout, signals
+from mecanum_gym.physics import layout
+from mecanum_gym.physics.trajectories import reference_series
 from mecanum_gym.specs import Named, Range, build, draw
 
 __all__ = [
@@ -83,10 +84,13 @@ class Trajectory(Named):
 def evaluate_row(
     row: NDArray[np.float64], times: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Evaluate an encoded trajectory row at ``times`` with the kernel's own :func:`reference`."""
+    """Evaluate an encoded trajectory row at ``times`` with the kernel's own reference.
+
+    That is :func:`~mecanum_gym.physics.trajectories.reference`, compiled.
+    """
     times = np.atleast_1d(np.asarray(times, dtype=np.float64))
     out = np.empty((times.size, 9))
-    signals.reference_series(row, times, out)
+    reference_series(row, times, out)
     return out[:, 0:3], out[:, 3:6], out[:, 6:9]
 
 

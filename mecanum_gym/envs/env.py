@@ -9,11 +9,12 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from mecanum_gym.interface import ControlInterface, check_real_dtype, split_kwargs
-from mecanum_gym.layout import STATUS_OK
-from mecanum_gym.observation import observation_space
-from mecanum_gym.scenarios import Scenario
-from mecanum_gym.simulator import BatchSimulator
+from mecanum_gym.envs.arguments import check_real_dtype, split_kwargs
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.envs.observation import observation_space
+from mecanum_gym.envs.simulator import BatchSimulator
+from mecanum_gym.physics.layout import STATUS_OK
+from mecanum_gym.scenario.scenarios import Scenario
 
 __all__ = ["MecanumTrackEnv"]
 
@@ -48,7 +49,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
       change over the control period divided by the period, a multiple of
       ``2 pi / (counts * control_period)``.
 
-    The presets ``randomized_s2r`` and ``paper_s2r`` have them on (see ``mecanum_gym.scenarios``).
+    The presets ``randomized_s2r`` and ``paper_s2r`` have them on (see ``mecanum_gym.scenario.scenarios``).
 
     ## Action Space
 
@@ -82,7 +83,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     is a finite float32 (Gymnasium's classic-control envs give an unbounded entry the bound
     ``inf`` instead). The reference entries are those at the time of the observation;
     sensor noise, if the scenario has any, is on the measured pose and wheel speeds.
-    ``mecanum_gym.observation.decode`` returns the entries in physical units.
+    ``mecanum_gym.envs.observation.decode`` returns the entries in physical units.
 
     ## Rewards
 
@@ -118,7 +119,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
 
     ## Info
 
-    At reset and every step, physical units, float64 (the table ``mecanum_gym.info.INFO_FIELDS``):
+    At reset and every step, physical units, float64 (the table ``mecanum_gym.envs.info.INFO_FIELDS``):
     ``time`` (s), ``pose`` (x, y, phi), ``reference`` (x_d, y_d, phi_d), ``wheel_speeds``
     (rad/s), ``torque_command`` (commanded at the last step, after saturation, N m), ``torque``
     (the motor torque at the wheels, after delay, lag and torque-speed line, its mean over the last
@@ -140,7 +141,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     | reward_rate_weight     | 0.0        | ``c_du``                                             |
     | render_mode            | None       | ``"rgb_array"`` or ``"human"`` (pygame, see below)   |
 
-    (*) ``mecanum_gym.simulator.SimulationConfig`` says why: below 1e-5 s no drive updates a torque
+    (*) ``mecanum_gym.envs.simulator.SimulationConfig`` says why: below 1e-5 s no drive updates a torque
     and the integrator is checked no finer; below a 1e-6 s physics step RK4's error is under float64
     round-off. The upper bound is RK4's stability for the scenario's robots.
 
@@ -161,7 +162,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
     Gymnasium's classic-control envs do: ``"rgb_array"`` returns a ``(400, 400, 3)`` uint8 top
     view and needs no display; ``"human"`` shows it in a window at ``metadata["render_fps"]``
     and, where pygame cannot open a window, raises ``pygame.error`` naming the ways out.
-    ``mecanum_gym.rendering`` describes the picture.
+    ``mecanum_gym.envs.rendering`` describes the picture.
 
     ## Version History
 
@@ -203,7 +204,7 @@ class MecanumTrackEnv(ControlInterface, gym.Env[NDArray[np.float32], NDArray[np.
         info = self.sim.info(0)
         if self.render_mode is not None:
             if self._renderer is None:
-                from mecanum_gym.rendering import Renderer
+                from mecanum_gym.envs.rendering import Renderer
 
                 self._renderer = Renderer(self.scenario, self.config)
             self._renderer.reset(info)

@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mecanum_gym.info import INFO_FIELDS
+from mecanum_gym.envs.info import INFO_FIELDS
 from mecanum_gym.specs import check_real
 
 __all__ = [
@@ -90,7 +90,7 @@ TIME_TOLERANCE = 1e-9
 
 RECORD_FIELDS: dict[str, tuple[int, ...]] = {key: field.shape for key, field in INFO_FIELDS.items()}
 """The ``info`` entries an :class:`EpisodeRecorder` keeps, with their shape per record (all of
-:data:`mecanum_gym.info.INFO_FIELDS`)."""
+:data:`mecanum_gym.envs.info.INFO_FIELDS`)."""
 
 _METRIC_INPUTS = ("time", "pose", "reference", "torque", "windowed_disturbance", "saturated", "wheel_slip")
 
