@@ -182,7 +182,7 @@ def vector_env(
 
 
 def compare_scenarios(
-    report: Report, num_envs: int, repeats: int, seconds: float, rigid: str, other: str, what: str
+    report: Report, num_envs: int, repeats: int, seconds: float, *, rigid: str, other: str, what: str
 ) -> tuple[Sample, Sample, Sample]:
     """The native vector env on preset ``other`` against preset ``rigid``, interleaved, each in its
     sustained regime (after :data:`SUSTAINED_WARMUP` steps); prints both.
@@ -205,7 +205,7 @@ def compare_scenarios(
 def effects_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
     """The native vector env on ``randomized_s2r`` (every real-robot effect on) against ``randomized``."""
     _, _, ratios = compare_scenarios(
-        report, num_envs, repeats, seconds, "randomized", "randomized_s2r", "effects"
+        report, num_envs, repeats, seconds, rigid="randomized", other="randomized_s2r", what="effects"
     )
     report.check(
         f"randomized_s2r vs randomized at N = {num_envs} >= 0.6x",

@@ -30,7 +30,7 @@ def evaluate_controllers(num_seeds: int) -> dict[str, dict[str, float]]:
     return out
 
 
-def evaluation(report: Report, num_seeds: int, repeats: int, fresh_repeats: int) -> None:
+def evaluation(report: Report, *, num_seeds: int, repeats: int, fresh_repeats: int) -> None:
     """In-process timings per controller, and fresh-process end-to-end timings against 10 s."""
     evaluate_controllers(1)  # compiles or loads the kernel and warms every controller up
     runs = [evaluate_controllers(num_seeds) for _ in range(repeats)]

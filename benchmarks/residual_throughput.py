@@ -225,7 +225,7 @@ def residual_training(
 
 
 def residual_ppo_and_sac(
-    report: Report, num_envs: int, ppo_timesteps: int, sac_timesteps: int, quick: bool
+    report: Report, *, num_envs: int, ppo_timesteps: int, sac_timesteps: int, quick: bool
 ) -> None:
     """Residual PPO and residual SAC trained end to end on both paths, and each as shipped today.
 

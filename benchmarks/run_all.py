@@ -152,17 +152,21 @@ def main(argv: list[str] | None = None) -> None:
         "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
         "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
-        "evaluation": lambda r, s: evaluation_speed.evaluation(r, 100, s.eval_repeats, s.eval_fresh_repeats),
-        "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts, s.ppo_rounds),
+        "evaluation": lambda r, s: evaluation_speed.evaluation(
+            r, num_seeds=100, repeats=s.eval_repeats, fresh_repeats=s.eval_fresh_repeats
+        ),
+        "sb3": lambda r, s: sb3_throughput.sb3_throughput(
+            r, n_steps=s.ppo_n_steps, rollouts=s.ppo_rollouts, rounds=s.ppo_rounds
+        ),
         "controllers": lambda r, s: controller_calls.controller_calls(r, s.repeats, s.seconds),
         "residual": lambda r, s: residual_throughput.residual_rollout(
             r, s.residual_envs, s.repeats, s.seconds
         ),
         "residual_training": lambda r, s: residual_throughput.residual_ppo_and_sac(
             r,
-            s.residual_envs,
-            s.residual_ppo_timesteps,
-            s.residual_sac_timesteps,
+            num_envs=s.residual_envs,
+            ppo_timesteps=s.residual_ppo_timesteps,
+            sac_timesteps=s.residual_sac_timesteps,
             quick=s is QUICK,
         ),
     }

@@ -42,7 +42,7 @@ class RolloutTimer(BaseCallback):
         return True
 
 
-def sb3_throughput(report: Report, n_steps: int, rollouts: int, rounds: int) -> None:
+def sb3_throughput(report: Report, *, n_steps: int, rollouts: int, rounds: int) -> None:
     """PPO over both vec envs, ``rollouts`` rollouts each, run alternately in ``rounds`` parts."""
     torch.set_num_threads(1)
     venvs = {

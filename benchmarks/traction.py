@@ -86,7 +86,9 @@ def integrator_accuracy(report: Report, steps: int = 200) -> None:
 
 def traction_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
     """The native vector env on ``slippery`` against ``paper`` (pre-drawn random actions)."""
-    _, slip, _ = compare_scenarios(report, num_envs, repeats, seconds, "paper", "slippery", "slip model")
+    _, slip, _ = compare_scenarios(
+        report, num_envs, repeats, seconds, rigid="paper", other="slippery", what="slip model"
+    )
     if num_envs >= 16384:
         target = f"slippery at N = {num_envs} >= 0.5M env-steps/s"
         report.check(target, f"{slip.median / 1e6:.2f}M/s", slip.median >= 5e5)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -133,9 +134,15 @@ def test_an_unreachable_or_malformed_cluster_address_is_refused() -> None:
     check_address(None)
 
 
+def compare(scores: dict[int, float], failed: int, baseline_scores: list[float], **names: str) -> Any:
+    """:func:`compare_runs` of config ``a``'s final models on ``paper`` against ``b``, or as ``names`` say."""
+    given = {"config": "a", "model": "final", "scenario": "paper", "metric": "settled_rmse", "baseline": "b"}
+    return compare_runs(scores=scores, failed=failed, baseline_scores=baseline_scores, **{**given, **names})
+
+
 def test_comparisons_across_training_seeds_against_an_independent_computation() -> None:
     scores = {0: 1.0, 1: 2.0, 2: 3.0, 3: 10.0}
-    comparison = compare_runs("a", "final", "paper", "settled_rmse", scores, 1, "nnasmc", [2.5])
+    comparison = compare(scores, 1, [2.5], baseline="nnasmc")
     values = np.array(list(scores.values()))
     assert comparison.mean == pytest.approx(values.mean())
     # the t quantile of 3 degrees of freedom at 97.5 %
@@ -146,16 +153,16 @@ def test_comparisons_across_training_seeds_against_an_independent_computation() 
     relative = values / 2.5 - 1.0
     assert comparison.change == pytest.approx(relative.mean())
     assert comparison.change_ci95 == pytest.approx(3.182446 * relative.std(ddof=1) / 2.0, rel=1e-5)
-    ties = compare_runs("a", "final", "paper", "settled_rmse", {0: 1.0, 1: 1.0}, 0, "b", [1.0, 1.0])
+    ties = compare({0: 1.0, 1: 1.0}, 0, [1.0, 1.0])
     assert ties.improvement == 0.5
-    assert compare_runs("a", "final", "paper", "settled_rmse", {0: 1.0}, 0, "b", [2.0]).improvement == 1.0
-    empty = compare_runs("a", "best", "paper", "settled_rmse", {}, 2, "b", [1.0])
+    assert compare({0: 1.0}, 0, [2.0]).improvement == 1.0
+    empty = compare({}, 2, [1.0], model="best")
     assert math.isnan(empty.mean) and math.isnan(empty.improvement) and empty.failed == 2
     table = markdown_comparisons([comparison, empty])
     assert "| a | final | paper | 4 | 1 | 4 ± 6.5 | 2.5 | 0.5 | +60.0 ± 259.8 % |" in table
     assert table.endswith("| a | best | paper | 0 | 2 | n/a | n/a | n/a | n/a |")
     with pytest.raises(ValueError, match="unknown metric"):
-        compare_runs("a", "final", "paper", "rmse", scores, 0, "b", [1.0])
+        compare(scores, 0, [1.0], metric="rmse")
 
 
 def test_the_pareto_figure_has_every_policy_and_the_front(tmp_path: Path) -> None:

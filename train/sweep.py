@@ -434,7 +434,14 @@ def _comparisons(sweep: SweepConfig, trials: list[dict[str, Any]]) -> list[RunCo
                 failed = sum(trial["status"] == "error" for trial in runs)
                 comparisons.append(
                     compare_runs(
-                        name, model, scenario, sweep.metric, scores, failed, sweep.baseline, baseline
+                        config=name,
+                        model=model,
+                        scenario=scenario,
+                        metric=sweep.metric,
+                        scores=scores,
+                        failed=failed,
+                        baseline=sweep.baseline,
+                        baseline_scores=baseline,
                     )
                 )
     return comparisons

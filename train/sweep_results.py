@@ -63,6 +63,7 @@ class RunComparison:
 
 
 def compare_runs(
+    *,
     config: str,
     model: str,
     scenario: str,
@@ -74,6 +75,16 @@ def compare_runs(
 ) -> RunComparison:
     """Summarise the runs of ``config`` (``{training seed: score}``) against ``baseline_scores``.
 
+    Every argument is named: four of them are strings.
+
+    :param config: the training config of the runs.
+    :param model: which model of each run was scored (``"final"``, ``"best"``).
+    :param scenario: the test scenario.
+    :param metric: the metric of the scores (lower is better).
+    :param scores: each training seed's score.
+    :param failed: how many runs failed.
+    :param baseline: what the runs are compared to (a config or a scripted policy).
+    :param baseline_scores: the baseline's scores (one for a scripted policy).
     :raises ValueError: an unknown metric.
     """
     from rliable import metrics as rly
