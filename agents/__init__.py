@@ -1,5 +1,8 @@
 """Residual RL on top of the scripted controllers, and Stable-Baselines3 construction helpers.
 
+- :class:`ResidualSpec`: how a residual agent's action is composed with its base controller, the one
+  description that :class:`ResidualWrapper`, :class:`ResidualVecEnv`, the composition and a saved
+  policy's JSON take.
 - :class:`ResidualWrapper`: the env seen by a residual agent (``clip(a_base + scale * a_res)``).
 - :func:`make_model`: SAC, TD3 or PPO with plain-data hyperparameters, optionally with the
   actor's output layer zeroed so that training starts from the base controller.
@@ -17,13 +20,12 @@ from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 from agents.policy import (
     LearnedPolicy,
     PolicySpec,
-    ResidualSpec,
     load_policy,
     make_env,
     make_training_envs,
     save_policy,
 )
-from agents.residual import DEFAULT_SCALE, ResidualWrapper, compose_action, extend_observation
+from agents.residual import DEFAULT_SCALE, ResidualSpec, ResidualWrapper, compose_action, extend_observation
 from agents.residual_vec import ResidualVecEnv, residual_vec_env
 
 __all__ = [

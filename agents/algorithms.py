@@ -23,7 +23,14 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from mecanum_gym.specs import check_fields, check_real
 
-__all__ = ["ALGORITHMS", "algorithm_class", "check_hyperparameters", "make_model", "zero_last_layer"]
+__all__ = [
+    "ALGORITHMS",
+    "algorithm_class",
+    "check_algorithm",
+    "check_hyperparameters",
+    "make_model",
+    "zero_last_layer",
+]
 
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"sac": SAC, "td3": TD3, "ppo": PPO}
 
@@ -39,9 +46,18 @@ def algorithm_class(name: str) -> type[BaseAlgorithm]:
 
     :raises ValueError: an unknown algorithm.
     """
-    if name not in ALGORITHMS:
+    if not isinstance(name, str) or name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}")
     return ALGORITHMS[name]
+
+
+def check_algorithm(name: Any, where: str) -> str:
+    """``name``, after checking that it is an algorithm of :data:`ALGORITHMS` (a field's check).
+
+    :raises ValueError: an unknown algorithm.
+    """
+    algorithm_class(name)
+    return str(name)
 
 
 def check_hyperparameters(name: str, hyperparameters: Mapping[str, Any]) -> None:
@@ -53,9 +69,8 @@ def check_hyperparameters(name: str, hyperparameters: Mapping[str, Any]) -> None
     cls = algorithm_class(name)
     accepted = set(inspect.signature(cls.__init__).parameters) - {"self"} - _RESERVED
     check_fields(accepted, hyperparameters, name, noun="hyperparameter")
-    noise = hyperparameters.get("action_noise")
-    if noise is not None and check_real(noise, "action_noise") <= 0.0:
-        raise ValueError(f"action_noise must be a standard deviation > 0, got {noise!r}")
+    if hyperparameters.get("action_noise") is not None:  # a standard deviation
+        check_real(hyperparameters["action_noise"], "action_noise", above=0.0)
     policy_kwargs = hyperparameters.get("policy_kwargs", {})
     if not isinstance(policy_kwargs, Mapping):
         raise ValueError(f"policy_kwargs must be a mapping, got {policy_kwargs!r}")

@@ -23,24 +23,19 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory
+from mecanum_gym.physics.layout import (
+    ACTION_SIZE,
+    NUM_WHEELS,
+    OBS_ERR_PHI,
+    OBS_ERR_X,
+    OBS_ERR_Y,
+    OBS_WHEEL_SPEED,
+)
 
-__all__ = ["ACTION_SIZE", "MEASURED_ENTRIES", "ObservationHistory", "check_history"]
+__all__ = ["MEASURED_ENTRIES", "ObservationHistory"]
 
 #: The observation entries that are measurements (``err_x``, ``err_y``, ``err_phi``, ``wheel_1..4``).
-MEASURED_ENTRIES = (0, 1, 2, 11, 12, 13, 14)
-
-#: The env's action: the normalised torques of the 4 wheels.
-ACTION_SIZE = 4
-
-
-def check_history(length: object) -> int:
-    """``length`` as an int.
-
-    :raises ValueError: not a whole number >= 0.
-    """
-    if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 0:
-        raise ValueError(f"residual history must be a whole number >= 0, got {length!r}")
-    return int(length)
+MEASURED_ENTRIES = (OBS_ERR_X, OBS_ERR_Y, OBS_ERR_PHI, *range(OBS_WHEEL_SPEED, OBS_WHEEL_SPEED + NUM_WHEELS))
 
 
 class ObservationHistory:
@@ -50,12 +45,12 @@ class ObservationHistory:
     :meth:`record` with every applied action; :meth:`features` then gives the history seen with
     the observation passed to :meth:`advance`.
 
-    :param length: ``k``, the number of past steps kept (0: no features).
-    :raises ValueError: a length that is not a whole number >= 0.
+    :param length: ``k``, the number of past steps kept (0: no features), a whole number >= 0 as
+        :class:`agents.residual.ResidualSpec` checks it.
     """
 
     def __init__(self, length: int) -> None:
-        self.length = check_history(length)
+        self.length = length
         self.memory = BatchMemory()
         self.memory.declare("actions", (self.length, ACTION_SIZE))
         self.memory.declare("measured", (self.length, len(MEASURED_ENTRIES)))
@@ -64,7 +59,7 @@ class ObservationHistory:
 
     @property
     def size(self) -> int:
-        """The number of feature entries, ``length * 11``."""
+        """The number of feature entries, ``length * (ACTION_SIZE + len(MEASURED_ENTRIES))``."""
         return self.length * (ACTION_SIZE + len(MEASURED_ENTRIES))
 
     def space(self, observation_space: spaces.Box) -> tuple[NDArray[np.float32], NDArray[np.float32]]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,89 +28,26 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from agents.actor import Layer, actor_layers, run_layers
-from agents.algorithms import algorithm_class
-from agents.history import ACTION_SIZE, ObservationHistory, check_history
+from agents.algorithms import algorithm_class, check_algorithm
 from agents.native_vec_env import make_native_vec_env
-from agents.residual import (
-    DEFAULT_SCALE,
-    BasePolicy,
-    ResidualComposition,
-    ResidualWrapper,
-    check_reference_shift,
-    check_scale,
-    make_base_policy,
-    residual_action_size,
-)
+from agents.residual import BasePolicy, ResidualComposition, ResidualSpec, ResidualWrapper, make_base_policy
 from agents.residual_vec import residual_vec_env
 from agents.training_reward import TrackingReward
 from mecanum_gym import ENV_ID
-from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.envs.arguments import check_env_kwargs
 from mecanum_gym.envs.env import MecanumTrackEnv
-from mecanum_gym.envs.observation import OBS_SIZE
-from mecanum_gym.specs import check_fields
+from mecanum_gym.physics.layout import ACTION_SIZE, OBS_SIZE
+from mecanum_gym.specs import Checked, check_fields, check_int, checked, nested, optional, text
 
 __all__ = [
     "LearnedPolicy",
     "PolicySpec",
-    "ResidualSpec",
     "action_shape",
     "load_policy",
     "make_env",
     "make_training_envs",
     "save_policy",
 ]
-
-
-@dataclass(frozen=True)
-class ResidualSpec:
-    """How a residual agent's action is composed with its base controller.
-
-    :param base: controller name for :func:`baselines.make`.
-    :param base_options: the controller's options.
-    :param scale: residual authority, fraction of the torque limit.
-    :param observe_base: the agent observes the base action too.
-    :param history: the agent observes the last ``history`` applied actions and measurements
-        (:class:`agents.history.ObservationHistory`); 0 in descriptions saved before it existed.
-    :param reference_shift: the agent may also shift the reference the base controller tracks, by
-        up to this much (m and rad; see :class:`agents.residual.ResidualComposition`); 0: torques
-        only, as in descriptions saved before it existed.
-    """
-
-    base: str = "nnasmc"
-    base_options: dict[str, Any] = field(default_factory=dict)
-    scale: float = DEFAULT_SCALE
-    observe_base: bool = False
-    history: int = 0
-    reference_shift: float = 0.0
-
-    def __post_init__(self) -> None:
-        import baselines
-
-        if not isinstance(self.base, str) or self.base not in baselines.CONTROLLERS:
-            raise ValueError(
-                f"residual base must be one of the controllers {list(baselines.CONTROLLERS)}, "
-                f"got {self.base!r}"
-            )
-        if not isinstance(self.base_options, Mapping):
-            raise ValueError(f"residual base_options must be a mapping, got {self.base_options!r}")
-        try:
-            baselines.check_options(self.base, self.base_options)
-        except ValueError as error:
-            raise ValueError(f"residual base_options: {error}") from error
-        object.__setattr__(self, "base_options", dict(self.base_options))
-        object.__setattr__(self, "scale", check_scale(self.scale))
-        if not isinstance(self.observe_base, bool):
-            raise ValueError(f"residual observe_base must be true or false, got {self.observe_base!r}")
-        object.__setattr__(self, "history", check_history(self.history))
-        object.__setattr__(self, "reference_shift", check_reference_shift(self.reference_shift))
-
-    @classmethod
-    def from_dict(cls, values: Any) -> ResidualSpec:
-        """From plain data.
-
-        :raises ValueError: an unknown key or an invalid value.
-        """
-        return cls(**check_fields(cls, values, "residual", noun="key"))
 
 
 def make_env(
@@ -126,10 +63,7 @@ def make_env(
         if reward is not None:
             raise ValueError("a training reward needs a residual composition (residual: ...)")
         return env
-    return ResidualWrapper(
-        env, residual.base, residual.base_options, scale=residual.scale, observe_base=residual.observe_base,
-        history=residual.history, reward=reward, reference_shift=residual.reference_shift,
-    )  # fmt: skip
+    return ResidualWrapper(env, residual, reward=reward)
 
 
 def make_training_envs(
@@ -159,31 +93,30 @@ def make_training_envs(
         if reward is not None:
             raise ValueError("a training reward needs a residual composition (residual: ...)")
         return VecMonitor(make_native_vec_env(num_envs, seed=seed, physical_info=False, **dict(env_kwargs)))
-    venv = residual_vec_env(
-        num_envs, env_kwargs, residual.base, residual.base_options, residual.scale, residual.observe_base,
-        seed=seed, physical_info=False, history=residual.history, reward=reward,
-        reference_shift=residual.reference_shift,
-    )  # fmt: skip
-    return VecMonitor(venv)
+    return VecMonitor(
+        residual_vec_env(num_envs, env_kwargs, residual, seed=seed, physical_info=False, reward=reward)
+    )
 
 
 def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
     """The agent's observation shape: the env's, plus the base action and the history if observed."""
-    if residual is None:
-        return (OBS_SIZE,)
-    history = ObservationHistory(residual.history)
-    return (OBS_SIZE + (ACTION_SIZE if residual.observe_base else 0) + history.size,)
+    return (OBS_SIZE if residual is None else residual.observation_size,)
 
 
 def action_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
     """The agent's action shape: the env's torques, plus the reference shift if the residual has one."""
-    if residual is None:
-        return (ACTION_SIZE,)
-    return (residual_action_size(residual.reference_shift),)
+    return (ACTION_SIZE if residual is None else residual.action_size,)
+
+
+def _shape(value: Any, where: str) -> tuple[int, ...]:
+    """A shape: a sequence of whole numbers >= 1."""
+    if not isinstance(value, (list, tuple)):
+        raise ValueError(f"{where} must be a list of whole numbers, got {value!r}")
+    return tuple(check_int(n, f"{where}[{i}]", at_least=1) for i, n in enumerate(value))
 
 
 @dataclass(frozen=True)
-class PolicySpec:
+class PolicySpec(Checked):
     """What is saved beside a model to rebuild its policy (``NAME.json``).
 
     :param algorithm: ``"sac"``, ``"td3"`` or ``"ppo"``.
@@ -195,24 +128,12 @@ class PolicySpec:
     :param vecnormalize: file name (beside the model) of the VecNormalize statistics, or None.
     """
 
-    algorithm: str
-    env: dict[str, Any]
-    residual: ResidualSpec | None = None
-    observation_shape: tuple[int, ...] = (OBS_SIZE,)
-    action_shape: tuple[int, ...] = (ACTION_SIZE,)
-    vecnormalize: str | None = None
-
-    def __post_init__(self) -> None:
-        algorithm_class(self.algorithm)
-        if not isinstance(self.env, Mapping):
-            raise ValueError(f"env must be a mapping of MecanumTrack-v0 arguments, got {self.env!r}")
-        env = dict(self.env)
-        split_kwargs(env.get("scenario", "paper"), {k: v for k, v in env.items() if k != "scenario"})
-        object.__setattr__(self, "env", env)
-        if isinstance(self.residual, Mapping):
-            object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
-        object.__setattr__(self, "observation_shape", tuple(int(n) for n in self.observation_shape))
-        object.__setattr__(self, "action_shape", tuple(int(n) for n in self.action_shape))
+    algorithm: str = checked(check=check_algorithm)
+    env: dict[str, Any] = checked(check=check_env_kwargs)
+    residual: ResidualSpec | None = checked(None, nested(ResidualSpec, optional=True))
+    observation_shape: tuple[int, ...] = checked((OBS_SIZE,), _shape)
+    action_shape: tuple[int, ...] = checked((ACTION_SIZE,), _shape)
+    vecnormalize: str | None = checked(None, optional(text()))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for JSON."""
@@ -285,10 +206,7 @@ class LearnedPolicy:
         residual = spec.residual
         self.composition = None
         if residual is not None:
-            base = make_base_policy(residual.base, env, residual.base_options)
-            self.composition = ResidualComposition(
-                base, residual.scale, residual.observe_base, residual.history, residual.reference_shift
-            )
+            self.composition = ResidualComposition(make_base_policy(residual, env), residual)
         self._layers_of: object = None  # the policy object whose actor layers _layers lists
         self._layers: list[Layer] | None = None
         self._device = torch.device("cpu")

@@ -13,7 +13,7 @@ acts at random during ``learning_starts``, the robot is still driven by the scri
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -21,23 +21,23 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from agents.history import ACTION_SIZE, ObservationHistory
+from agents.history import MEASURED_ENTRIES, ObservationHistory
 from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation.episodes import Policy
-from mecanum_gym.specs import check_real
+from mecanum_gym.physics.layout import ACTION_SIZE, OBS_ERR_PHI, OBS_ERR_X, OBS_ERR_Y, OBS_SIZE
+from mecanum_gym.specs import Checked, checked, flag, mapping, real, text, whole
 
 __all__ = [
     "DEFAULT_SCALE",
     "SHIFTED_ENTRIES",
     "BasePolicy",
     "ResidualComposition",
+    "ResidualSpec",
     "ResidualWrapper",
-    "check_reference_shift",
     "compose_action",
     "extend_observation",
     "extended_observation_space",
     "make_base_policy",
-    "residual_action_size",
 ]
 
 #: Default residual authority: 0.2 of the torque limit (6 N m at the 30 N m default), twice the
@@ -48,7 +48,7 @@ DEFAULT_SCALE = 0.2
 
 #: The observation entries a reference shift moves: the pose errors ``err_x``, ``err_y``,
 #: ``err_phi`` ("reference minus measured"), so that the base controller tracks the shifted pose.
-SHIFTED_ENTRIES = (0, 1, 2)
+SHIFTED_ENTRIES = (OBS_ERR_X, OBS_ERR_Y, OBS_ERR_PHI)
 
 
 class BasePolicy(Policy, Protocol):
@@ -57,6 +57,61 @@ class BasePolicy(Policy, Protocol):
     def reset(self) -> None:
         """Clear the memory of every batch row."""
         ...
+
+
+@dataclass(frozen=True)
+class ResidualSpec(Checked):
+    """How a residual agent's action is composed with its base controller.
+
+    The one description that the wrapper, the vector env, the composition and the saved JSON take.
+
+    :param base: controller name for :func:`baselines.make`.
+    :param base_options: the controller's options.
+    :param scale: residual authority, fraction of the torque limit (> 0).
+    :param observe_base: the agent observes the base action too.
+    :param history: the agent observes the last ``history`` applied actions and measurements
+        (:class:`agents.history.ObservationHistory`); 0 in descriptions saved before it existed.
+    :param reference_shift: the agent may also shift the reference the base controller tracks, by
+        up to this much (m and rad; see :class:`ResidualComposition`); 0: torques only, as in
+        descriptions saved before it existed.
+    :raises ValueError: naming ``residual.FIELD``: an unknown controller or a bad option of it, a
+        scale that is not a finite number > 0, a history that is not a whole number >= 0, a
+        reference shift that is not a finite number >= 0.
+    """
+
+    prefix = "residual"
+
+    base: str = checked("nnasmc", text())
+    base_options: dict[str, Any] = checked(check=mapping(), factory=dict)
+    scale: float = checked(DEFAULT_SCALE, real(above=0.0))
+    observe_base: bool = checked(False, flag())
+    history: int = checked(0, whole(at_least=0))
+    reference_shift: float = checked(0.0, real(at_least=0.0))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        import baselines
+
+        if self.base not in baselines.CONTROLLERS:
+            raise ValueError(
+                f"residual.base must be one of the controllers {list(baselines.CONTROLLERS)}, "
+                f"got {self.base!r}"
+            )
+        try:
+            baselines.check_options(self.base, self.base_options)
+        except ValueError as error:
+            raise ValueError(f"residual.base_options: {error}") from error
+
+    @property
+    def action_size(self) -> int:
+        """The residual action's size: the torques, then 3 reference shifts if ``reference_shift > 0``."""
+        return ACTION_SIZE + (len(SHIFTED_ENTRIES) if self.reference_shift > 0.0 else 0)
+
+    @property
+    def observation_size(self) -> int:
+        """The agent's observation size: the env's, then the base action and the history if observed."""
+        base = ACTION_SIZE if self.observe_base else 0
+        return OBS_SIZE + base + self.history * (ACTION_SIZE + len(MEASURED_ENTRIES))
 
 
 def compose_action(
@@ -78,7 +133,7 @@ def extend_observation(
     return np.concatenate([np.asarray(observation, dtype=np.float32), base], axis=-1)
 
 
-def extended_observation_space(space: spaces.Box, action_dim: int = 4) -> spaces.Box[np.float32]:
+def extended_observation_space(space: spaces.Box, action_dim: int = ACTION_SIZE) -> spaces.Box[np.float32]:
     """The Box of :func:`extend_observation`: ``space`` followed by ``action_dim`` entries in [-1, 1]."""
     ones = np.ones(action_dim, dtype=np.float32)
     return spaces.Box(
@@ -88,50 +143,23 @@ def extended_observation_space(space: spaces.Box, action_dim: int = 4) -> spaces
     )
 
 
-def check_scale(scale: float) -> float:
-    """``scale`` as a float.
+def make_base_policy(spec: ResidualSpec, env: Any, policy: BasePolicy | None = None) -> BasePolicy:
+    """The scripted base controller: ``baselines.make(spec.base, env, **spec.base_options)``, or ``policy``.
 
-    :raises ValueError: not a finite number > 0.
-    """
-    if check_real(scale, "residual scale") <= 0.0:
-        raise ValueError(f"residual scale must be > 0, got {scale!r}")
-    return float(scale)
-
-
-def check_reference_shift(shift: float) -> float:
-    """``shift`` as a float.
-
-    :raises ValueError: not a finite number >= 0.
-    """
-    if check_real(shift, "residual reference_shift") < 0.0:
-        raise ValueError(f"residual reference_shift must be >= 0, got {shift!r}")
-    return float(shift)
-
-
-def residual_action_size(reference_shift: float) -> int:
-    """The residual action's size: the env's 4 torques, then 3 reference shifts if ``reference_shift > 0``."""
-    return ACTION_SIZE + (len(SHIFTED_ENTRIES) if reference_shift > 0.0 else 0)
-
-
-def make_base_policy(
-    base: str | BasePolicy, env: Any, options: Mapping[str, Any] | None = None
-) -> BasePolicy:
-    """The scripted base controller: ``baselines.make(base, env, **options)``, or ``base`` itself.
-
-    :param base: a controller name of :func:`baselines.make` (``"pid"``, ``"smc"``, ``"nnasmc"``) or
-        an object with ``predict`` and ``reset``.
+    :param spec: the composition, which names the controller and its options.
     :param env: the env (single or vector) the controller runs on; it reads only the nominal
         robot, the torque limit and the control period from it.
-    :param options: the controller's options (names only).
-    :raises ValueError: options given together with a policy object.
+    :param policy: an object with ``predict`` and ``reset`` to run instead of the controller the
+        spec names.
+    :raises ValueError: a policy object given with base options.
     """
-    if isinstance(base, str):
+    if policy is None:
         import baselines
 
-        return baselines.make(base, env, **dict(options or {}))
-    if options:
+        return baselines.make(spec.base, env, **spec.base_options)
+    if spec.base_options:
         raise ValueError("base options apply to a controller name, not to a policy object")
-    return base
+    return policy
 
 
 class ResidualComposition:
@@ -142,9 +170,9 @@ class ResidualComposition:
     :class:`agents.residual_vec.ResidualVecEnv` (a batch) and
     :class:`agents.policy.LearnedPolicy` (evaluation) all compose through it.
 
-    The agent's observation is the env's (15 entries), then the base action (4, with
-    ``observe_base``), then the history features of :class:`agents.history.ObservationHistory`
-    (``history * 11``).
+    The agent's observation is the env's, then the base action (with ``observe_base``), then the
+    history features of :class:`agents.history.ObservationHistory`: ``spec.observation_size``
+    entries in all.
 
     With ``reference_shift`` > 0 the residual action has 3 more entries, ``r_s`` in ``[-1, 1]``:
     the base controller tracks the reference moved by ``reference_shift * r_s`` (m in x and y, rad
@@ -156,29 +184,14 @@ class ResidualComposition:
     by the distance the robot travels during the sensor latency).
 
     :param base: the base controller (batched ``predict`` and ``reset``).
-    :param scale: residual authority as a fraction of the torque limit.
-    :param observe_base: the agent's observation is followed by the base action.
-    :param history: ``k``, the number of past applied actions and measurements observed.
-    :param reference_shift: the largest shift of the base controller's reference, m and rad (0: no
-        shift channel).
-    :raises ValueError: a scale that is not a finite number > 0, a history that is not a whole
-        number >= 0, a reference shift that is not a finite number >= 0.
+    :param spec: the composition: its ``scale``, ``observe_base``, ``history`` and
+        ``reference_shift`` (its ``base`` names the controller that :func:`make_base_policy` builds).
     """
 
-    def __init__(
-        self,
-        base: BasePolicy,
-        scale: float = DEFAULT_SCALE,
-        observe_base: bool = False,
-        history: int = 0,
-        reference_shift: float = 0.0,
-    ) -> None:
+    def __init__(self, base: BasePolicy, spec: ResidualSpec) -> None:
         self.base = base
-        self.scale = check_scale(scale)
-        self.observe_base = bool(observe_base)
-        self.history = ObservationHistory(history)
-        self.reference_shift = check_reference_shift(reference_shift)
-        self.action_size = residual_action_size(self.reference_shift)
+        self.spec = spec
+        self.history = ObservationHistory(spec.history)
         #: ``(B, 3)`` the shift the base controller sees at the next :meth:`observe`, or None.
         self.shift: NDArray[np.float32] | None = None
         self.base_action: NDArray[np.float32] | None = None
@@ -205,13 +218,13 @@ class ResidualComposition:
     @property
     def has_memory(self) -> bool:
         """Whether the agent's observation depends on more than the env's observation."""
-        return self.observe_base or self.history.length > 0
+        return self.spec.observe_base or self.spec.history > 0
 
     def observation_space(self, space: spaces.Box[np.float32]) -> spaces.Box[np.float32]:
         """The agent's observation space, for the env's ``space`` of one robot."""
-        if self.observe_base:
+        if self.spec.observe_base:
             space = extended_observation_space(space)
-        if not self.history.length:
+        if not self.spec.history:
             return space
         low, high = self.history.space(space)
         return spaces.Box(
@@ -240,7 +253,7 @@ class ResidualComposition:
         self._starts = starts
         if self.history.length:
             self.history.advance(np.asarray(observation), starts)
-        agent = extend_observation(observation, self.base_action) if self.observe_base else observation
+        agent = extend_observation(observation, self.base_action) if self.spec.observe_base else observation
         if not self.history.length:
             return agent
         return np.concatenate([np.asarray(agent, dtype=np.float32), self.history.features()], axis=1)
@@ -265,11 +278,12 @@ class ResidualComposition:
         if self.base_action is None:
             raise RuntimeError("compose() called before observe(): reset the env first")
         residual = np.asarray(residual)
-        if self.reference_shift > 0.0:
+        spec = self.spec
+        if spec.reference_shift > 0.0:
             shift = np.clip(np.asarray(residual[:, ACTION_SIZE:], dtype=np.float32), -1.0, 1.0)
-            self.shift = np.float32(self.reference_shift) * shift
+            self.shift = np.float32(spec.reference_shift) * shift
             residual = residual[:, :ACTION_SIZE]
-        applied = compose_action(self.base_action, residual, self.scale)
+        applied = compose_action(self.base_action, residual, spec.scale)
         previous = self.applied
         if previous is None or previous.shape != applied.shape:
             previous = np.full_like(applied, np.nan)
@@ -292,53 +306,32 @@ class ResidualWrapper(gym.Wrapper[Array, Array, Array, Array]):
     clipped composition is, counts as saturated.
 
     :param env: a ``MecanumTrack-v0`` env (possibly wrapped).
-    :param base: the controller name for :func:`baselines.make` or a policy object.
-    :param base_options: the controller's options.
-    :param scale: residual authority as a fraction of the torque limit.
-    :param observe_base: append the base action (4 entries in [-1, 1]) to the observation.
-    :param history: append the last ``history`` applied actions and measurements
-        (:class:`agents.history.ObservationHistory`).
+    :param spec: the composition (default :class:`ResidualSpec`'s: NNASMC, scale 0.2).
+    :param base_policy: a policy object (``predict`` and ``reset``) run as the base controller
+        instead of the one ``spec.base`` names (``spec.base_options`` must then be empty).
     :param reward: a training reward that replaces the env's
         (:class:`agents.training_reward.TrackingReward`), or None for the env's.
-    :param reference_shift: the largest shift of the base controller's reference, m and rad; > 0
-        adds 3 action entries (see :class:`ResidualComposition`).
     """
 
     def __init__(
         self,
         env: gym.Env[NDArray[np.float32], NDArray[np.float32]],
-        base: str | BasePolicy = "nnasmc",
-        base_options: Mapping[str, Any] | None = None,
-        scale: float = DEFAULT_SCALE,
-        observe_base: bool = False,
-        history: int = 0,
+        spec: ResidualSpec | None = None,
+        *,
+        base_policy: BasePolicy | None = None,
         reward: TrackingReward | None = None,
-        reference_shift: float = 0.0,
     ) -> None:
         super().__init__(env)
-        self.composition = ResidualComposition(
-            make_base_policy(base, env.unwrapped, base_options), scale, observe_base, history, reference_shift
-        )
+        spec = spec or ResidualSpec()
+        self.composition = ResidualComposition(make_base_policy(spec, env.unwrapped, base_policy), spec)
+        #: The composition, its base controller, and the two settings a VecEnv's ``get_attr`` asks for.
+        self.residual, self.base = spec, self.composition.base
+        self.scale, self.observe_base = spec.scale, spec.observe_base
         self.reward = reward
         observation_space = env.observation_space
         assert isinstance(observation_space, spaces.Box)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.composition.action_size,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(spec.action_size,), dtype=np.float32)
         self.observation_space = self.composition.observation_space(observation_space)
-
-    @property
-    def base(self) -> BasePolicy:
-        """The base controller."""
-        return self.composition.base
-
-    @property
-    def scale(self) -> float:
-        """The residual authority."""
-        return self.composition.scale
-
-    @property
-    def observe_base(self) -> bool:
-        """Whether the observation is followed by the base action."""
-        return self.composition.observe_base
 
     def _observe(self, obs: NDArray[np.float32], episode_start: bool) -> NDArray[np.float32]:
         return self.composition.observe(obs[None], np.array([episode_start]))[0]

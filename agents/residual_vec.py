@@ -37,7 +37,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from agents.native_vec_env import NativeVecEnv, make_native_vec_env
-from agents.residual import DEFAULT_SCALE, BasePolicy, ResidualComposition, make_base_policy
+from agents.residual import BasePolicy, ResidualComposition, ResidualSpec, make_base_policy
 from agents.training_reward import TrackingReward
 
 __all__ = ["ResidualVecEnv", "residual_vec_env"]
@@ -50,18 +50,13 @@ class ResidualVecEnv(VecEnvWrapper):
     """The robots of a :class:`NativeVecEnv`, each driven by a residual on a scripted controller.
 
     :param venv: the native adapter (``agents.make_native_vec_env(...)``).
-    :param base: the controller name for :func:`baselines.make` or a policy object (batched
-        ``predict``, ``reset``, and a deep copy when ``observe_base`` is true or ``history`` > 0:
-        the agent's view of a terminal observation is computed on a copy of the composition, so
-        that the robots that go on are not stepped twice).
-    :param base_options: the controller's options.
-    :param scale: residual authority as a fraction of the torque limit.
-    :param observe_base: append the base action (4 entries in [-1, 1]) to the observations.
-    :param history: append the last ``history`` applied actions and measurements.
+    :param spec: the composition (default :class:`~agents.residual.ResidualSpec`'s).
+    :param base_policy: a policy object run as the base controller instead of the one
+        ``spec.base`` names (batched ``predict``, ``reset``, and a deep copy when ``observe_base``
+        is true or ``history`` > 0: the agent's view of a terminal observation is computed on a
+        copy of the composition, so that the robots that go on are not stepped twice).
     :param reward: a training reward that replaces the env's, or None.
-    :param reference_shift: the largest shift of the base controller's reference, m and rad; > 0
-        adds 3 action entries (see :class:`agents.residual.ResidualComposition`).
-    :raises ValueError: ``venv`` is not a :class:`NativeVecEnv`, a bad scale or bad options.
+    :raises ValueError: ``venv`` is not a :class:`NativeVecEnv`, or base options with a policy object.
     """
 
     venv: NativeVecEnv
@@ -69,27 +64,24 @@ class ResidualVecEnv(VecEnvWrapper):
     def __init__(
         self,
         venv: NativeVecEnv,
-        base: str | BasePolicy = "nnasmc",
-        base_options: Mapping[str, Any] | None = None,
-        scale: float = DEFAULT_SCALE,
-        observe_base: bool = False,
-        history: int = 0,
+        spec: ResidualSpec | None = None,
+        *,
+        base_policy: BasePolicy | None = None,
         reward: TrackingReward | None = None,
-        reference_shift: float = 0.0,
     ) -> None:
         if not isinstance(venv, NativeVecEnv):
             raise ValueError(
                 "ResidualVecEnv needs a NativeVecEnv (agents.make_native_vec_env(...)), "
                 f"got {type(venv).__name__}"
             )
-        base_policy = make_base_policy(base, venv.venv, base_options)
-        composition = ResidualComposition(base_policy, scale, observe_base, history, reference_shift)
+        spec = spec or ResidualSpec()
+        composition = ResidualComposition(make_base_policy(spec, venv.venv, base_policy), spec)
         observation_space = venv.observation_space
         assert isinstance(observation_space, spaces.Box)  # one robot's, of MecanumTrack-v0
         super().__init__(
             venv,
             observation_space=composition.observation_space(observation_space),
-            action_space=spaces.Box(-1.0, 1.0, shape=(composition.action_size,), dtype=np.float32),
+            action_space=spaces.Box(-1.0, 1.0, shape=(spec.action_size,), dtype=np.float32),
         )
         self.composition = composition
         self.native = venv
@@ -114,7 +106,7 @@ class ResidualVecEnv(VecEnvWrapper):
         :raises ValueError: actions not of shape ``(num_envs, action_size)``.
         """
         residual = np.asarray(actions)
-        expected = (self.num_envs, self.composition.action_size)
+        expected = (self.num_envs, self.composition.spec.action_size)
         if residual.shape != expected:
             raise ValueError(f"residual actions must have shape {expected}, got {residual.shape}")
         self.venv.step_async(self.composition.compose(residual))
@@ -156,7 +148,7 @@ class ResidualVecEnv(VecEnvWrapper):
         """
         own = {"observation_space": self.observation_space, "action_space": self.action_space}
         if attr_name in own or attr_name in _COMPOSITION_ATTRIBUTES:
-            value = own[attr_name] if attr_name in own else getattr(self.composition, attr_name)
+            value = own[attr_name] if attr_name in own else getattr(self.composition.spec, attr_name)
             return [value for _ in self.venv.checked_indices(indices)]
         if attr_name == "base_action":
             rows = self.venv.checked_indices(indices)
@@ -172,33 +164,23 @@ class ResidualVecEnv(VecEnvWrapper):
 def residual_vec_env(
     num_envs: int,
     env_kwargs: Mapping[str, Any] | None = None,
-    base: str | BasePolicy = "nnasmc",
-    base_options: Mapping[str, Any] | None = None,
-    scale: float = DEFAULT_SCALE,
-    observe_base: bool = False,
+    spec: ResidualSpec | None = None,
+    *,
+    base_policy: BasePolicy | None = None,
     seed: int | None = None,
     physical_info: bool = True,
-    history: int = 0,
     reward: TrackingReward | None = None,
-    reference_shift: float = 0.0,
 ) -> ResidualVecEnv:
     """``num_envs`` residual robots in one native batch: the vectorised ``ResidualWrapper``.
 
     :param num_envs: the number of robots.
     :param env_kwargs: the single env's arguments (``scenario``, overrides, config fields).
-    :param base: the controller name for :func:`baselines.make` or a policy object.
-    :param base_options: the controller's options.
-    :param scale: residual authority as a fraction of the torque limit.
-    :param observe_base: append the base action to the observations.
+    :param spec: the composition (default :class:`~agents.residual.ResidualSpec`'s).
+    :param base_policy: a policy object run as the base controller instead of ``spec.base``.
     :param seed: robot ``i`` gets ``seed + i`` at the first reset (None: fresh entropy).
     :param physical_info: keep the physical ``info`` entries (see :class:`NativeVecEnv`); training
         does not read them and runs faster without.
-    :param history: append the last ``history`` applied actions and measurements.
     :param reward: a training reward that replaces the env's, or None.
-    :param reference_shift: the largest shift of the base controller's reference, m and rad.
     """
     venv = make_native_vec_env(num_envs, seed=seed, physical_info=physical_info, **dict(env_kwargs or {}))
-    return ResidualVecEnv(
-        venv, base, base_options, scale=scale, observe_base=observe_base, history=history, reward=reward,
-        reference_shift=reference_shift,
-    )  # fmt: skip
+    return ResidualVecEnv(venv, spec, base_policy=base_policy, reward=reward)

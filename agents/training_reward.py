@@ -35,12 +35,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mecanum_gym.specs import check_fields, check_real
+from mecanum_gym.specs import Checked, checked, one_of, real
 
 __all__ = ["FORMS", "TrackingReward"]
 
@@ -48,8 +47,13 @@ __all__ = ["FORMS", "TrackingReward"]
 FORMS = ("log", "quadratic")
 
 
+#: A scale or reference is a finite number > 0; a weight >= 0.
+_POSITIVE = real(above=0.0)
+_WEIGHT = real(at_least=0.0)
+
+
 @dataclass(frozen=True)
-class TrackingReward:
+class TrackingReward(Checked):
     """The training reward above, batched.
 
     :param form: ``"log"`` or ``"quadratic"``, the tracking part above.
@@ -64,40 +68,24 @@ class TrackingReward:
         <= 0, a weight < 0, or ``zero_error <= position_scale``.
     """
 
-    form: str = "log"
-    position_scale: float = 0.002
-    heading_scale: float = 0.01
-    zero_error: float = 0.1
-    effort_weight: float = 0.0
-    effort_reference: float = 1.0
-    rate_weight: float = 0.0
-    rate_reference: float = 1.0
+    prefix = "training_reward"
+
+    form: str = checked("log", one_of(*FORMS))
+    position_scale: float = checked(0.002, _POSITIVE)
+    heading_scale: float = checked(0.01, _POSITIVE)
+    zero_error: float = checked(0.1, _POSITIVE)
+    effort_weight: float = checked(0.0, _WEIGHT)
+    effort_reference: float = checked(1.0, _POSITIVE)
+    rate_weight: float = checked(0.0, _WEIGHT)
+    rate_reference: float = checked(1.0, _POSITIVE)
 
     def __post_init__(self) -> None:
-        if self.form not in FORMS:
-            raise ValueError(f"training_reward.form must be one of {FORMS}, got {self.form!r}")
-        for name in ("position_scale", "heading_scale", "zero_error", "effort_reference", "rate_reference"):
-            if check_real(getattr(self, name), f"training_reward.{name}") <= 0.0:
-                raise ValueError(f"training_reward.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("effort_weight", "rate_weight"):
-            if check_real(getattr(self, name), f"training_reward.{name}") < 0.0:
-                raise ValueError(f"training_reward.{name} must be >= 0, got {getattr(self, name)!r}")
+        super().__post_init__()
         if self.zero_error <= self.position_scale:
             raise ValueError(
                 f"training_reward.zero_error ({self.zero_error!r}) must be > position_scale "
                 f"({self.position_scale!r})"
             )
-        for name in self.__dataclass_fields__:
-            if name != "form":
-                object.__setattr__(self, name, float(getattr(self, name)))
-
-    @classmethod
-    def from_dict(cls, values: Any) -> TrackingReward:
-        """From plain data.
-
-        :raises ValueError: an unknown key or an invalid value.
-        """
-        return cls(**check_fields(cls, values, "training_reward", noun="key"))
 
     def __call__(
         self,

@@ -56,12 +56,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.filters import FilteredDifference
-from baselines.options import Option, choice, count, flag, gain, number, optional_number
+from baselines.options import Option, gain
 from baselines.rbf import RBFNetwork
 from baselines.smc import SMCPolicy
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
+from mecanum_gym.specs import flag, one_of, optional, real, whole
 
-__all__ = ["NNASMCPolicy"]
+__all__ = ["MAX_NODES", "NNASMCPolicy"]
+
+#: The most nodes of the Gaussian basis (each costs a weight per wheel and input in every row).
+MAX_NODES = 1000
 
 
 class NNASMCPolicy(SMCPolicy):
@@ -70,7 +75,8 @@ class NNASMCPolicy(SMCPolicy):
     Options: those of :class:`~baselines.smc.SMCPolicy` and
 
     - ``learn``: ``"uncertainty"`` (default) or ``"full"``;
-    - ``nodes`` (9), ``center_range`` (1.0), ``width`` (3.0): the Gaussian basis;
+    - ``nodes`` (9, at most :data:`MAX_NODES`), ``center_range`` (1.0), ``width`` (3.0): the Gaussian
+      basis;
     - ``input_scale``: four numbers for ``(e, edot, qdot, qddot)`` (1, 5, 20, 50);
     - ``acceleration_input`` (True) and ``acceleration_filter`` (0.02 s): the estimated wheel
       accelerations in the input;
@@ -84,23 +90,23 @@ class NNASMCPolicy(SMCPolicy):
     name: ClassVar[str] = "nnasmc"
     declared_options: ClassVar[dict[str, Option]] = {
         **SMCPolicy.declared_options,
-        "learn": Option("uncertainty", choice("uncertainty", "full")),
-        "nodes": Option(9, count()),
-        "center_range": Option(1.0, number(positive=False)),
-        "width": Option(3.0, number()),
-        "input_scale": Option((1.0, 5.0, 20.0, 50.0), gain(4)),
+        "learn": Option("uncertainty", one_of("uncertainty", "full")),
+        "nodes": Option(9, whole(at_least=1, at_most=MAX_NODES)),
+        "center_range": Option(1.0, real(at_least=0.0)),
+        "width": Option(3.0, real(above=0.0)),
+        "input_scale": Option((1.0, 5.0, 20.0, 50.0), gain(4)),  # e, edot, qdot, qddot
         "acceleration_input": Option(True, flag()),
-        "acceleration_filter": Option(0.02, number()),
-        "gamma": Option(50.0, number()),
-        "sigma": Option(0.01, number(positive=False)),
-        "weight_bound": Option(None, optional_number()),
+        "acceleration_filter": Option(0.02, real(above=0.0)),
+        "gamma": Option(50.0, real(above=0.0)),
+        "sigma": Option(0.01, real(at_least=0.0)),
+        "weight_bound": Option(None, optional(real(above=0.0))),
     }
 
     def _build(self) -> None:
         super()._build()
         options = self.options
         groups = 4 if options["acceleration_input"] else 3
-        scale = np.repeat(np.asarray(options["input_scale"][:groups]), 4)
+        scale = np.repeat(np.asarray(options["input_scale"][:groups]), NUM_WHEELS)
         nodes = options["nodes"]
         reach = options["center_range"] if nodes > 1 else 0.0
         positions = np.linspace(-reach, reach, nodes)
@@ -108,7 +114,7 @@ class NNASMCPolicy(SMCPolicy):
             centers=np.repeat(positions[:, None], scale.size, axis=1),
             widths=np.full(nodes, options["width"]),
             input_scale=scale,
-            outputs=4,
+            outputs=NUM_WHEELS,
             control_period=self.dt,
             gamma=options["gamma"],
             sigma=options["sigma"],
@@ -116,7 +122,9 @@ class NNASMCPolicy(SMCPolicy):
             memory=self.memory,
         )
         self.acceleration = (
-            FilteredDifference("wheel_acceleration", 4, self.dt, options["acceleration_filter"], self.memory)
+            FilteredDifference(
+                "wheel_acceleration", NUM_WHEELS, self.dt, options["acceleration_filter"], self.memory
+            )
             if options["acceleration_input"]
             else None
         )

@@ -29,11 +29,13 @@ from numpy.typing import NDArray
 
 from baselines.batch import apply_matrix
 from baselines.filters import FilteredDifference
-from baselines.options import Option, flag, gain, number
+from baselines.options import Option, gain
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.scenario.robot import inertia_matrix
+from mecanum_gym.specs import flag, real
 
 __all__ = ["PIDPolicy"]
 
@@ -56,10 +58,10 @@ class PIDPolicy(ScriptedPolicy):
     name: ClassVar[str] = "pid"
     declared_options: ClassVar[dict[str, Option]] = {
         **OUTER_LOOP_OPTIONS,
-        "kp": Option(2.5, gain(4)),
-        "ki": Option(35.0, gain(4, positive=False)),
-        "kd": Option(0.0, gain(4, positive=False)),
-        "derivative_filter": Option(0.02, number()),
+        "kp": Option(2.5, gain(NUM_WHEELS)),
+        "ki": Option(35.0, gain(NUM_WHEELS, positive=False)),
+        "kd": Option(0.0, gain(NUM_WHEELS, positive=False)),
+        "derivative_filter": Option(0.02, real(above=0.0)),
         "feedforward": Option(False, flag()),
         **ANTI_WINDUP_OPTION,
     }
@@ -72,13 +74,15 @@ class PIDPolicy(ScriptedPolicy):
         self.ki = np.asarray(self.options["ki"])
         self.kd = np.asarray(self.options["kd"])
         self.derivative = (
-            FilteredDifference("speed_error_rate", 4, self.dt, self.options["derivative_filter"], self.memory)
+            FilteredDifference(
+                "speed_error_rate", NUM_WHEELS, self.dt, self.options["derivative_filter"], self.memory
+            )
             if self.kd.any()
             else None
         )
         self.inertia = inertia_matrix(robot)
         self.friction = robot.friction
-        self.memory.declare("speed_error_integral", (4,))
+        self.memory.declare("speed_error_integral", (NUM_WHEELS,))
 
     def _torque(self, obs: DecodedObservation) -> NDArray[np.float64]:
         qdot_d, qddot_d = self.outer.references(obs)

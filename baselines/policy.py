@@ -19,10 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory
-from baselines.options import Option, flag, resolve_options
+from baselines.options import Option, resolve_options
 from mecanum_gym.envs.observation import OBS_SIZE, DecodedObservation, decode
 from mecanum_gym.scenario.robot import RobotParams
-from mecanum_gym.specs import check_real
+from mecanum_gym.specs import check_int, check_real, flag
 
 __all__ = ["ANTI_WINDUP_OPTION", "ControlContext", "ScriptedPolicy", "control_context"]
 
@@ -76,12 +76,8 @@ def control_context(env: Any) -> ControlContext:
     robot = base.nominal_robot
     if not isinstance(robot, RobotParams):
         raise ValueError(f"env.nominal_robot must be a RobotParams, got {type(robot).__name__}")
-    values = {}
-    for name in ("control_period", "torque_limit"):
-        value = check_real(getattr(base, name), f"env.{name}")
-        if value <= 0.0:
-            raise ValueError(f"env.{name} must be > 0, got {value!r}")
-        values[name] = value
+    period = check_real(base.control_period, "env.control_period", above=0.0)
+    limit = check_real(base.torque_limit, "env.torque_limit", above=0.0)
     for which in {id(env): env, id(base): base}.values():
         shape = _observation_shape(which)
         if shape != (OBS_SIZE,) and not (
@@ -91,7 +87,7 @@ def control_context(env: Any) -> ControlContext:
                 f"env {type(which).__name__} has observations of shape {shape}; the controllers need the "
                 f"{OBS_SIZE}-entry MecanumTrack-v0 layout (shape ({OBS_SIZE},) per robot)"
             )
-    return ControlContext(robot, values["control_period"], values["torque_limit"])
+    return ControlContext(robot, period, limit)
 
 
 class ScriptedPolicy(ABC):
@@ -146,9 +142,7 @@ class ScriptedPolicy(ABC):
         if batch_size is None:
             self.memory.release()
             return
-        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ValueError(f"batch_size must be a whole number >= 1 or None, got {batch_size!r}")
-        self.memory.allocate(int(batch_size))
+        self.memory.allocate(check_int(batch_size, "batch_size", at_least=1))
 
     def predict(
         self,

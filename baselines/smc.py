@@ -32,22 +32,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import apply_matrix
-from baselines.options import Option, choice, gain, number
+from baselines.options import Option, gain
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from baselines.switching import SWITCHING_FUNCTIONS, switching_function
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.scenario.robot import inertia_matrix
+from mecanum_gym.specs import one_of, real
 
 __all__ = ["SLIDING_MODE_OPTIONS", "SMCPolicy"]
 
 #: Options of the sliding-mode law, shared with the NNASMC.
 SLIDING_MODE_OPTIONS: dict[str, Option] = {
-    "lambda1": Option(15.0, gain(4)),
-    "lambda2": Option(10.0, gain(4, positive=False)),
-    "Lambda": Option(10.0, gain(4)),
-    "switching": Option("unit", choice(*SWITCHING_FUNCTIONS)),
-    "boundary_layer": Option(0.1, number()),
+    "lambda1": Option(15.0, gain(NUM_WHEELS)),
+    "lambda2": Option(10.0, gain(NUM_WHEELS, positive=False)),
+    "Lambda": Option(10.0, gain(NUM_WHEELS)),
+    "switching": Option("unit", one_of(*SWITCHING_FUNCTIONS)),
+    "boundary_layer": Option(0.1, real(above=0.0)),
 }
 
 

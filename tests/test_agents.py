@@ -112,13 +112,15 @@ def test_zero_residual_reproduces_the_base_controller_bit_for_bit(base: str) -> 
         expected.append((obs, reward, terminated, truncated, info))
         if terminated or truncated:
             break
-    wrapped = ResidualWrapper(gym.make(mecanum_gym.ENV_ID, scenario="randomized", duration=3.0), base)
+    wrapped = ResidualWrapper(
+        gym.make(mecanum_gym.ENV_ID, scenario="randomized", duration=3.0), ResidualSpec(base=base)
+    )
     got = rollout(wrapped, lambda obs: np.zeros(4, np.float32), seed=7, steps=10_000)
     assert_same_rollouts(got, expected)
 
 
 def test_wrapper_resets_the_base_controller_with_the_episode() -> None:
-    env = ResidualWrapper(gym.make(mecanum_gym.ENV_ID, scenario="randomized", duration=1.0), "nnasmc")
+    env = ResidualWrapper(gym.make(mecanum_gym.ENV_ID, scenario="randomized", duration=1.0), ResidualSpec())
     residual = np.random.default_rng(1).uniform(-1, 1, (200, 4)).astype(np.float32)
     counter = iter(range(10**6))
 
@@ -133,7 +135,9 @@ def test_wrapper_resets_the_base_controller_with_the_episode() -> None:
 
 def test_wrapper_applies_the_scaled_residual_and_reports_clipping() -> None:
     base = ConstantPolicy(0.5)
-    env = ResidualWrapper(MecanumTrackEnv(scenario="paper"), base, scale=0.25, observe_base=True)
+    env = ResidualWrapper(
+        MecanumTrackEnv(scenario="paper"), ResidualSpec(scale=0.25, observe_base=True), base_policy=base
+    )
     obs, _ = env.reset(seed=0)
     assert base.resets == 1
     assert env.observation_space.shape == (19,) and env.observation_space.contains(obs)
@@ -149,11 +153,11 @@ def test_wrapper_applies_the_scaled_residual_and_reports_clipping() -> None:
 @pytest.mark.parametrize("scale", [0.0, -0.1, float("nan"), float("inf"), "0.2", True])
 def test_wrapper_rejects_a_bad_scale(scale: Any) -> None:
     with pytest.raises(ValueError, match="scale"):
-        ResidualWrapper(MecanumTrackEnv(), ConstantPolicy(), scale=scale)
+        ResidualWrapper(MecanumTrackEnv(), ResidualSpec(scale=scale), base_policy=ConstantPolicy())
 
 
 def test_wrapper_rejects_a_residual_of_the_wrong_shape() -> None:
-    env = ResidualWrapper(MecanumTrackEnv(), ConstantPolicy())
+    env = ResidualWrapper(MecanumTrackEnv(), base_policy=ConstantPolicy())
     env.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(3, np.float32))
@@ -161,13 +165,17 @@ def test_wrapper_rejects_a_residual_of_the_wrong_shape() -> None:
 
 def test_wrapper_rejects_options_with_a_policy_object() -> None:
     with pytest.raises(ValueError, match="options"):
-        ResidualWrapper(MecanumTrackEnv(), ConstantPolicy(), base_options={"gain": 1.0})
+        ResidualWrapper(
+            MecanumTrackEnv(), ResidualSpec(base_options={"kp": 1.0}), base_policy=ConstantPolicy()
+        )
 
 
 @pytest.mark.parametrize("algorithm", ["sac", "td3", "ppo"])
 @pytest.mark.slow
 def test_zeroed_actor_outputs_exactly_zero(algorithm: str) -> None:
-    venv = make_vec_env(lambda: ResidualWrapper(MecanumTrackEnv(), ConstantPolicy()), n_envs=1, seed=0)
+    venv = make_vec_env(
+        lambda: ResidualWrapper(MecanumTrackEnv(), base_policy=ConstantPolicy()), n_envs=1, seed=0
+    )
     model = make_model(algorithm, venv, {"policy_kwargs": {"net_arch": [16, 16]}}, seed=0, zero_init=True)
     obs = np.random.default_rng(0).normal(size=(32, 15)).astype(np.float32)
     action, _ = model.predict(obs, deterministic=True)

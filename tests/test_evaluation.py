@@ -164,9 +164,9 @@ def test_summary_and_options_reach_the_metrics() -> None:
     ("seeds", "message"),
     [
         ([], "must not be empty"),
-        ([0, 1.5], r"whole numbers \(int\), got \[1.5\]"),
-        ([0, True], "whole numbers"),
-        ([3, -1], r">= 0, got \[-1\]"),
+        ([0, 1.5], r"seeds\[1\] must be a whole number, got 1.5"),
+        ([0, True], r"seeds\[1\] must be a whole number"),
+        ([3, -1], r"seeds\[1\] must be a whole number >= 0, got -1"),
         ([2, 5, 2], r"duplicates \[2\]"),
         ("0-9", "list of whole numbers"),
         (7, "list of whole numbers"),

@@ -28,7 +28,9 @@ TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "smc_randomi
 
 
 def test_a_zero_residual_with_a_shift_channel_is_the_base_controller_bit_for_bit() -> None:
-    wrapped = ResidualWrapper(MecanumTrackEnv(**S2R), "smc", scale=0.3, reference_shift=0.02)
+    wrapped = ResidualWrapper(
+        MecanumTrackEnv(**S2R), ResidualSpec(base="smc", scale=0.3, reference_shift=0.02)
+    )
     assert wrapped.action_space.shape == (7,)
     bare = MecanumTrackEnv(**S2R)
     base = baselines.make("smc", bare)
@@ -49,7 +51,8 @@ def test_the_base_controller_sees_the_last_shift_from_the_next_step_and_none_at_
     composition's actions equal those of a second base controller fed the pose errors plus the
     shift chosen one step earlier (zero at each start), with the torque residual added."""
     venv = MecanumTrackVectorEnv(num_envs=3, scenario="randomized_s2r")
-    composition = ResidualComposition(make_base_policy("smc", venv), 0.25, reference_shift=0.02)
+    spec = ResidualSpec(base="smc", scale=0.25, reference_shift=0.02)
+    composition = ResidualComposition(make_base_policy(spec, venv), spec)
     independent = baselines.make("smc", venv)
     rng = np.random.default_rng(5)
     obs, _ = venv.reset(seed=9)
@@ -74,14 +77,12 @@ def test_the_base_controller_sees_the_last_shift_from_the_next_step_and_none_at_
 
 @pytest.mark.parametrize("bad", [-0.01, float("nan"), float("inf"), "0.02", None])
 def test_a_bad_reference_shift_is_refused_naming_it(bad: Any) -> None:
-    with pytest.raises(ValueError, match="reference_shift"):
+    with pytest.raises(ValueError, match=r"residual\.reference_shift"):
         ResidualSpec(base="smc", reference_shift=bad)
-    with pytest.raises(ValueError, match="reference_shift"):
-        ResidualWrapper(MecanumTrackEnv(**S2R), "smc", reference_shift=bad)
 
 
 def test_the_vector_env_refuses_torque_only_actions_when_it_has_a_shift_channel() -> None:
-    venv = residual_vec_env(2, S2R, "smc", reference_shift=0.02)
+    venv = residual_vec_env(2, S2R, ResidualSpec(base="smc", reference_shift=0.02))
     venv.reset()
     with pytest.raises(ValueError, match=r"shape \(2, 7\)"):
         venv.step(np.zeros((2, 4), dtype=np.float32))
@@ -121,9 +122,10 @@ class LatencyShift:
     """The tuned SMC with its reference moved back by the distance travelled in ``latency``."""
 
     def __init__(self, env: Any, latency: float) -> None:
-        options = yaml.safe_load(TUNED.read_text())
-        base = make_base_policy("smc", env, options)
-        self.composition = ResidualComposition(base, 0.3, reference_shift=0.05)
+        spec = ResidualSpec(
+            base="smc", base_options=yaml.safe_load(TUNED.read_text()), scale=0.3, reference_shift=0.05
+        )
+        self.composition = ResidualComposition(make_base_policy(spec, env), spec)
         self.latency = latency
 
     def reset(self) -> None:

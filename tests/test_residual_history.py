@@ -12,7 +12,7 @@ import pytest
 from stable_baselines3.common.env_util import make_vec_env
 
 from agents import PolicySpec, ResidualSpec, ResidualWrapper, load_policy, make_env, make_model, save_policy
-from agents.history import MEASURED_ENTRIES, ObservationHistory, check_history
+from agents.history import MEASURED_ENTRIES, ObservationHistory
 from agents.policy import observation_shape
 from agents.training_reward import TrackingReward
 from mecanum_gym.envs.env import MecanumTrackEnv
@@ -38,7 +38,7 @@ def run_episodes(env: ResidualWrapper, episodes: int, seed: int) -> list[list[tu
 
 def test_history_holds_the_past_applied_actions_and_measurements_and_starts_at_zero() -> None:
     k = 3
-    env = ResidualWrapper(MecanumTrackEnv(**S2R), "smc", scale=0.5, history=k)
+    env = ResidualWrapper(MecanumTrackEnv(**S2R), ResidualSpec(base="smc", scale=0.5, history=k))
     assert env.observation_space.shape == (15 + 11 * k,)
     limit = env.unwrapped.torque_limit
     for steps in run_episodes(env, episodes=2, seed=4):
@@ -71,9 +71,7 @@ def test_history_bounds_are_those_of_the_entries() -> None:
 
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "3", None])
 def test_history_rejects_a_bad_length(bad: Any) -> None:
-    with pytest.raises(ValueError, match="history must be a whole number >= 0"):
-        check_history(bad)
-    with pytest.raises(ValueError, match="history"):
+    with pytest.raises(ValueError, match=r"residual\.history must be a whole number"):
         ResidualSpec(history=bad)
 
 
@@ -124,7 +122,7 @@ def test_training_reward_values(form: str) -> None:
 
 def test_wrapper_trains_on_the_training_reward_of_its_info() -> None:
     reward = TrackingReward(effort_weight=0.2, effort_reference=0.1, rate_weight=0.1, rate_reference=0.05)
-    env = ResidualWrapper(MecanumTrackEnv(**S2R), "smc", scale=0.5, reward=reward)
+    env = ResidualWrapper(MecanumTrackEnv(**S2R), ResidualSpec(base="smc", scale=0.5), reward=reward)
     limit = env.unwrapped.torque_limit
     checked = 0
     for steps in run_episodes(env, episodes=2, seed=9):

@@ -14,7 +14,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormali
 
 import baselines
 import mecanum_gym
-from agents import ResidualWrapper
+from agents import ResidualSpec, ResidualWrapper
 from agents.native_vec_env import make_native_vec_env
 from agents.residual_vec import ResidualVecEnv, residual_vec_env
 from agents.training_reward import TrackingReward
@@ -22,9 +22,11 @@ from agents.training_reward import TrackingReward
 NUM_ENVS = 5
 
 
-def dummy_residual_env(num_envs: int, env_kwargs: dict[str, Any], **residual: Any) -> DummyVecEnv:
+def dummy_residual_env(
+    num_envs: int, env_kwargs: dict[str, Any], spec: ResidualSpec, reward: TrackingReward | None
+) -> DummyVecEnv:
     return DummyVecEnv(
-        [lambda: ResidualWrapper(gym.make(mecanum_gym.ENV_ID, **env_kwargs), **residual)] * num_envs
+        [lambda: ResidualWrapper(gym.make(mecanum_gym.ENV_ID, **env_kwargs), spec, reward=reward)] * num_envs
     )
 
 
@@ -47,9 +49,11 @@ VIEWS = {
 def test_matches_dummy_vec_env_of_residual_wrappers(case: str, view: str) -> None:
     kwargs, expect = EPISODE_END_CASES[case]
     options, size = VIEWS[view]
-    residual = {"base": "nnasmc", "scale": 0.5, **options}
-    ours = residual_vec_env(NUM_ENVS, kwargs, **residual)
-    theirs = dummy_residual_env(NUM_ENVS, kwargs, **residual)
+    settings = {"base": "nnasmc", "scale": 0.5, **options}
+    reward = settings.pop("reward", None)
+    spec = ResidualSpec(**settings)
+    ours = residual_vec_env(NUM_ENVS, kwargs, spec, reward=reward)
+    theirs = dummy_residual_env(NUM_ENVS, kwargs, spec, reward)
     assert ours.observation_space == theirs.observation_space
     assert ours.observation_space.shape == (size,)
     assert ours.action_space == theirs.action_space
@@ -63,7 +67,7 @@ def test_observe_base_extends_terminal_observations_with_the_continued_base_acti
     # Independent of DummyVecEnv: the base action on a terminal observation is that of a
     # controller that ran the whole episode, which a freshly reset controller would not give.
     kwargs = {"scenario": "paper", "duration": 0.5}
-    venv = residual_vec_env(2, kwargs, observe_base=True, seed=0)
+    venv = residual_vec_env(2, kwargs, ResidualSpec(observe_base=True), seed=0)
     obs = venv.reset()
     reference = baselines.make("nnasmc", venv.venv.venv)
     expected, _ = reference.predict(obs[:, :15], episode_start=np.ones(2, bool))
@@ -86,8 +90,8 @@ def test_observe_base_extends_terminal_observations_with_the_continued_base_acti
 
 def test_without_physical_info_gives_the_same_transitions() -> None:
     kwargs = {"scenario": "randomized", "duration": 0.3, "error_bound": 0.3}
-    full = residual_vec_env(NUM_ENVS, kwargs, observe_base=True, seed=5)
-    lean = residual_vec_env(NUM_ENVS, kwargs, observe_base=True, seed=5, physical_info=False)
+    full = residual_vec_env(NUM_ENVS, kwargs, ResidualSpec(observe_base=True), seed=5)
+    lean = residual_vec_env(NUM_ENVS, kwargs, ResidualSpec(observe_base=True), seed=5, physical_info=False)
     assert_bitwise_equal(lean.reset(), full.reset(), "reset observations")
     rng = np.random.default_rng(1)
     for t in range(40):
@@ -104,7 +108,8 @@ def test_without_physical_info_gives_the_same_transitions() -> None:
 def test_ppo_and_sac_learn_on_it_through_vec_normalize() -> None:
     torch.set_num_threads(1)
     venv = VecNormalize(
-        VecMonitor(residual_vec_env(4, {"duration": 0.2}, observe_base=True, seed=0)), norm_reward=False
+        VecMonitor(residual_vec_env(4, {"duration": 0.2}, ResidualSpec(observe_base=True), seed=0)),
+        norm_reward=False,
     )
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
     model.learn(256)
@@ -117,7 +122,7 @@ def test_ppo_and_sac_learn_on_it_through_vec_normalize() -> None:
 
 
 def test_attributes() -> None:
-    venv = residual_vec_env(3, {"scenario": "heavy_payload"}, scale=0.3, observe_base=True)
+    venv = residual_vec_env(3, {"scenario": "heavy_payload"}, ResidualSpec(scale=0.3, observe_base=True))
     venv.reset()
     assert venv.get_attr("observation_space") == [venv.observation_space] * 3
     assert venv.get_attr("action_space", indices=[0]) == [venv.action_space]
@@ -136,12 +141,14 @@ def test_bad_input() -> None:
     with pytest.raises(ValueError, match="needs a NativeVecEnv"):
         ResidualVecEnv(DummyVecEnv([lambda: gym.make(mecanum_gym.ENV_ID)]))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="scale"):
-        residual_vec_env(2, scale=0.0)
+        residual_vec_env(2, spec=ResidualSpec(scale=0.0))
     with pytest.raises(ValueError, match="unknown"):
-        residual_vec_env(2, base_options={"no_such_option": 1.0})
+        residual_vec_env(2, spec=ResidualSpec(base_options={"no_such_option": 1.0}))
     with pytest.raises(ValueError, match="policy object"):
         pid = baselines.make("pid", gym.make(mecanum_gym.ENV_ID))
-        ResidualVecEnv(make_native_vec_env(2), pid, {"kp": 1.0})
+        ResidualVecEnv(
+            make_native_vec_env(2), ResidualSpec(base="pid", base_options={"kp": 1.0}), base_policy=pid
+        )
     venv = residual_vec_env(2)
     with pytest.raises(RuntimeError, match="reset"):
         venv.step(np.zeros((2, 4)))

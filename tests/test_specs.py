@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import baselines
-from agents.residual import check_scale
+from agents.residual import ResidualSpec
 from mecanum_gym.envs.simulator import SimulationConfig
 from mecanum_gym.scenario.presets import make_scenario
 from mecanum_gym.scenario.robot import RobotParams
@@ -65,7 +65,7 @@ CALLERS: dict[str, tuple[Callable[[Any], object], str]] = {
         r"initial_offset\[1\]",
     ),
     "controller option": (lambda v: baselines.check_options("pid", {"kp": v}), "option 'kp'"),
-    "residual scale": (check_scale, "residual scale"),
+    "residual scale": (lambda v: ResidualSpec(scale=v), r"residual\.scale"),
 }
 
 

@@ -86,11 +86,11 @@ def read_trials(out: Path) -> list[dict[str, str]]:
     ("change", "message"),
     [
         ({"sedes": [0]}, "unknown sweep key"),
-        ({"test": {"scenarios": ["moon"]}}, "unknown test scenario"),
+        ({"test": {"scenarios": ["moon"]}}, "unknown test.scenarios ['moon']"),
         ({"overrides": {"timestep": 5}}, "unknown config key"),
         ({"configs": ["missing.yaml"]}, "no such config file"),
         ({"baseline": "lqr"}, "unknown policy"),
-        ({"metric": "rmse"}, "unknown metric"),
+        ({"metric": "rmse"}, "metric must be one of ['position_rmse'"),
     ],
 )
 def test_a_bad_sweep_file_is_refused_before_anything_runs(

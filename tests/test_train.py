@@ -213,7 +213,7 @@ def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixt
         ({"hyperparameters": {"learning_rat": 0.1}}, "learning_rat"),
         ({"residual": {"base": "nnasmc", "scal": 0.2}}, "scal"),
         ({"residual": {"base": "nnasmc", "scale": 0.0}}, "scale"),
-        ({"residual": {"base": "nnasmcc"}}, "residual base.*'nnasmcc'"),
+        ({"residual": {"base": "nnasmcc"}}, r"residual\.base must be one of the controllers.*'nnasmcc'"),
         ({"residual": {"base": "smc", "base_options": {"sgn": "sat", "lamda": 1}}}, "base_options.*lamda"),
         ({"residual": {"base": "smc", "base_options": {"sgn": "bad"}}}, "base_options.*sgn"),
         ({"hyperparameters": {"policy_kwargs": {"net_arc": [8]}}}, "policy_kwargs.*net_arc"),

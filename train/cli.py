@@ -7,6 +7,7 @@ status 2, before anything is computed or created where it can be checked first.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -18,6 +19,7 @@ from mecanum_gym.scenario.presets import PRESETS, make_scenario
 __all__ = [
     "ERROR_STATUS",
     "add_env_options",
+    "check_run_name",
     "env_arguments",
     "fail",
     "load_scenario_file",
@@ -27,6 +29,16 @@ __all__ = [
 
 #: The exit status of a command given bad input (argparse's).
 ERROR_STATUS = 2
+
+
+def check_run_name(value: Any, where: str) -> str:
+    """``value``, after checking that it can name a run's directory: letters, digits, ``_``, ``-``, ``.``.
+
+    :raises ValueError: naming ``where``.
+    """
+    if not isinstance(value, str) or not re.fullmatch(r"[\w.-]+", value):
+        raise ValueError(f"{where} must be letters, digits, '_', '-' or '.', got {value!r}")
+    return value
 
 
 def fail(prog: str, error: BaseException | str) -> int:

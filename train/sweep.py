@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import shutil
 import sys
 import tempfile
@@ -45,7 +44,18 @@ from stable_baselines3.common.callbacks import BaseCallback
 from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.evaluation.metrics import MAIN_METRICS, METRICS
 from mecanum_gym.scenario.presets import PRESETS
-from mecanum_gym.specs import check_fields
+from mecanum_gym.specs import (
+    Checked,
+    check_fields,
+    check_int,
+    check_real,
+    checked,
+    mapping,
+    nested,
+    one_of,
+    text,
+)
+from train.cli import check_run_name
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons
 from train.train import TrainConfig, train
@@ -59,8 +69,47 @@ MODELS = ("final", "best")
 _RUN_FILES = ("evaluations.csv", "best_model.zip", "best_model.json", "final_model.zip", "final_model.json")
 
 
+def _presets(value: Any, where: str) -> list[str]:
+    """A non-empty list of preset names."""
+    if isinstance(value, str) or not isinstance(value, Sequence) or not value:
+        raise ValueError(f"{where} must be a list of preset names, got {value!r}")
+    unknown = [name for name in value if name not in PRESETS]
+    if unknown:
+        raise ValueError(f"unknown {where} {unknown}; known: {sorted(PRESETS)}")
+    return list(value)
+
+
+def _test_seeds(value: Any, where: str) -> list[int]:
+    """Seeds as ``"10000-10099"`` or a list."""
+    from train.evaluate import parse_seeds
+
+    if isinstance(value, (list, tuple)):
+        return parse_seeds([",".join(str(seed) for seed in value)])
+    return parse_seeds([str(value)])
+
+
+def _files(value: Any, where: str) -> list[str]:
+    if isinstance(value, str) or not isinstance(value, Sequence) or not value:
+        raise ValueError(f"{where} must be a non-empty list of config files, got {value!r}")
+    return list(value)
+
+
+def _distinct_seeds(value: Any, where: str) -> list[int]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or not value:
+        raise ValueError(f"{where} must be a non-empty list of distinct whole numbers >= 0, got {value!r}")
+    seeds = [check_int(seed, f"{where}[{i}]", at_least=0) for i, seed in enumerate(value)]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{where} must be a non-empty list of distinct whole numbers >= 0, got {value!r}")
+    return seeds
+
+
+def _resources(value: Any, where: str) -> dict[str, float]:
+    resources = mapping()(value, where)
+    return {str(k): check_real(v, f"{where}[{k!r}]", at_least=0.0) for k, v in resources.items()}
+
+
 @dataclass(frozen=True)
-class TestConfig:
+class TestConfig(Checked):
     """Where a sweep's models are scored.
 
     :param scenarios: preset names.
@@ -68,31 +117,15 @@ class TestConfig:
     :param env: env arguments of the evaluation (``control_period``, ``duration``...).
     """
 
-    scenarios: list[str] = field(default_factory=lambda: ["randomized"])
-    seeds: Any = "10000-10099"
-    env: dict[str, Any] = field(default_factory=dict)
+    prefix = "test"
 
-    def __post_init__(self) -> None:
-        from train.evaluate import parse_seeds
-
-        if isinstance(self.scenarios, str) or not isinstance(self.scenarios, Sequence) or not self.scenarios:
-            raise ValueError(f"test.scenarios must be a list of preset names, got {self.scenarios!r}")
-        unknown = [name for name in self.scenarios if name not in PRESETS]
-        if unknown:
-            raise ValueError(f"unknown test scenario(s) {unknown}; known: {sorted(PRESETS)}")
-        if isinstance(self.seeds, (list, tuple)):
-            seeds = parse_seeds([",".join(str(seed) for seed in self.seeds)])
-        else:
-            seeds = parse_seeds([str(self.seeds)])
-        object.__setattr__(self, "seeds", seeds)
-        if not isinstance(self.env, Mapping):
-            raise ValueError(f"test.env must be a mapping of env arguments, got {self.env!r}")
-        object.__setattr__(self, "scenarios", list(self.scenarios))
-        object.__setattr__(self, "env", dict(self.env))
+    scenarios: list[str] = checked(check=_presets, factory=lambda: ["randomized"])
+    seeds: Any = checked("10000-10099", _test_seeds)
+    env: dict[str, Any] = checked(check=mapping(), factory=dict)
 
 
 @dataclass(frozen=True)
-class SweepConfig:
+class SweepConfig(Checked):
     """A sweep: every config with every seed.
 
     :param name: the sweep's name.
@@ -107,42 +140,15 @@ class SweepConfig:
     :param training: the training configs, by name (filled in by :func:`load_sweep`).
     """
 
-    name: str
-    configs: list[str]
-    seeds: list[int]
-    overrides: dict[str, Any] = field(default_factory=dict)
-    test: TestConfig = field(default_factory=TestConfig)
-    baseline: str = "best:randomized"
-    metric: str = "settled_rmse"
-    resources: dict[str, float] = field(default_factory=lambda: {"cpu": 1})
+    name: str = checked(check=check_run_name)
+    configs: list[str] = checked(check=_files)
+    seeds: list[int] = checked(check=_distinct_seeds)
+    overrides: dict[str, Any] = checked(check=mapping(), factory=dict)
+    test: TestConfig = checked(check=nested(TestConfig), factory=TestConfig)
+    baseline: str = checked("best:randomized", text())
+    metric: str = checked("settled_rmse", one_of(*METRICS))
+    resources: dict[str, float] = checked(check=_resources, factory=lambda: {"cpu": 1})
     training: dict[str, TrainConfig] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]+", self.name):
-            raise ValueError(f"name must be letters, digits, '_', '-' or '.', got {self.name!r}")
-        if isinstance(self.configs, str) or not isinstance(self.configs, Sequence) or not self.configs:
-            raise ValueError(f"configs must be a non-empty list of config files, got {self.configs!r}")
-        seeds = self.seeds
-        if (
-            not isinstance(seeds, Sequence)
-            or not seeds
-            or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)
-            or len(set(seeds)) != len(seeds)
-        ):
-            raise ValueError(f"seeds must be a non-empty list of distinct whole numbers >= 0, got {seeds!r}")
-        if not isinstance(self.overrides, Mapping):
-            raise ValueError(f"overrides must be a mapping of training config keys, got {self.overrides!r}")
-        if isinstance(self.test, Mapping):
-            object.__setattr__(
-                self, "test", TestConfig(**check_fields(TestConfig, self.test, "test", noun="key"))
-            )
-        if self.metric not in METRICS:
-            raise ValueError(f"unknown metric {self.metric!r}; known: {sorted(METRICS)}")
-        if not isinstance(self.resources, Mapping) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
-            for v in self.resources.values()
-        ):
-            raise ValueError(f"resources must map resource names to numbers >= 0, got {self.resources!r}")
 
 
 def _merge(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:

@@ -30,7 +30,7 @@ import csv
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -40,22 +40,22 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.algorithms import algorithm_class, check_hyperparameters, make_model
+from agents.algorithms import algorithm_class, check_algorithm, check_hyperparameters, make_model
 from agents.policy import (
     LearnedPolicy,
     PolicySpec,
-    ResidualSpec,
     action_shape,
     make_env,
     make_training_envs,
     observation_shape,
     save_policy,
 )
+from agents.residual import ResidualSpec
 from agents.training_reward import TrackingReward
-from mecanum_gym.envs.arguments import split_kwargs
+from mecanum_gym.envs.arguments import check_env_kwargs
 from mecanum_gym.evaluation.episodes import evaluate
-from mecanum_gym.specs import check_fields
-from train.cli import fail, prepare_output, scenario_spec
+from mecanum_gym.specs import Checked, check_fields, checked, flag, mapping, nested, one_of, optional, whole
+from train.cli import check_run_name, fail, prepare_output, scenario_spec
 
 __all__ = [
     "CheckpointConfig",
@@ -69,23 +69,13 @@ __all__ = [
 ]
 
 
-def _positive_int(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
-    return value
-
-
-def _check_env(env: Any, where: str) -> dict[str, Any]:
-    """A copy of ``env`` after checking that it builds a scenario and a simulation config."""
-    if not isinstance(env, Mapping):
-        raise ValueError(f"{where} must be a mapping of MecanumTrack-v0 arguments, got {env!r}")
-    env = dict(env)
-    split_kwargs(env.get("scenario", "paper"), {k: v for k, v in env.items() if k != "scenario"})
-    return env
+#: The checks of the configs' counts and seeds.
+_COUNT = whole(at_least=1)
+_SEED = whole(at_least=0)
 
 
 @dataclass(frozen=True)
-class EvaluationConfig:
+class EvaluationConfig(Checked):
     """The periodic evaluation on held-out seeds, which keeps the best model.
 
     :param every: env steps between two evaluations.
@@ -95,37 +85,26 @@ class EvaluationConfig:
         (whole episodes of the scenario).
     """
 
-    every: int = 10_000
-    episodes: int = 8
-    seed: int = 20_000
-    env: dict[str, Any] | None = None
+    prefix = "evaluation"
 
-    def __post_init__(self) -> None:
-        _positive_int(self.every, "evaluation.every")
-        _positive_int(self.episodes, "evaluation.episodes")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"evaluation.seed must be a whole number >= 0, got {self.seed!r}")
-        if self.env is not None:
-            object.__setattr__(self, "env", _check_env(self.env, "evaluation.env"))
+    every: int = checked(10_000, _COUNT)
+    episodes: int = checked(8, _COUNT)
+    seed: int = checked(20_000, _SEED)
+    env: dict[str, Any] | None = checked(None, optional(check_env_kwargs))
 
 
 @dataclass(frozen=True)
-class CheckpointConfig:
+class CheckpointConfig(Checked):
     """Periodic checkpoints.
 
     :param every: env steps between two checkpoints.
     :param save_replay_buffer: save the replay buffer too (off-policy algorithms; large).
     """
 
-    every: int = 50_000
-    save_replay_buffer: bool = False
+    prefix = "checkpoint"
 
-    def __post_init__(self) -> None:
-        _positive_int(self.every, "checkpoint.every")
-        if not isinstance(self.save_replay_buffer, bool):
-            raise ValueError(
-                f"checkpoint.save_replay_buffer must be true or false, got {self.save_replay_buffer!r}"
-            )
+    every: int = checked(50_000, _COUNT)
+    save_replay_buffer: bool = checked(False, flag())
 
 
 #: The values of ``TrainConfig.vec_env``.
@@ -133,7 +112,7 @@ VEC_ENVS = ("native", "dummy")
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class TrainConfig(Checked):
     """A training run.
 
     :param name: label of the run (default output directory ``runs/<name>_s<seed>``).
@@ -158,60 +137,26 @@ class TrainConfig:
     :param checkpoint: the periodic checkpoints.
     """
 
-    name: str
-    algorithm: str
-    timesteps: int
-    seed: int = 0
-    n_envs: int = 1
-    vec_env: str = "native"
-    env: dict[str, Any] = field(default_factory=lambda: {"scenario": "randomized"})
-    residual: ResidualSpec | None = None
-    training_reward: TrackingReward | None = None
-    zero_init: bool = False
-    normalize: bool = False
-    hyperparameters: dict[str, Any] = field(default_factory=dict)
-    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
-    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
+    name: str = checked(check=check_run_name)
+    algorithm: str = checked(check=check_algorithm)
+    timesteps: int = checked(check=_COUNT)
+    seed: int = checked(0, _SEED)
+    n_envs: int = checked(1, _COUNT)
+    vec_env: str = checked("native", one_of(*VEC_ENVS))
+    env: dict[str, Any] = checked(check=check_env_kwargs, factory=lambda: {"scenario": "randomized"})
+    residual: ResidualSpec | None = checked(None, nested(ResidualSpec, optional=True))
+    training_reward: TrackingReward | None = checked(None, nested(TrackingReward, optional=True))
+    zero_init: bool = checked(False, flag())
+    normalize: bool = checked(False, flag())
+    hyperparameters: dict[str, Any] = checked(check=mapping(), factory=dict)
+    evaluation: EvaluationConfig = checked(check=nested(EvaluationConfig), factory=EvaluationConfig)
+    checkpoint: CheckpointConfig = checked(check=nested(CheckpointConfig), factory=CheckpointConfig)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]+", self.name):
-            raise ValueError(f"name must be letters, digits, '_', '-' or '.', got {self.name!r}")
-        algorithm_class(self.algorithm)
-        _positive_int(self.timesteps, "timesteps")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
-        _positive_int(self.n_envs, "n_envs")
-        if self.vec_env not in VEC_ENVS:
-            raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {self.vec_env!r}")
-        object.__setattr__(self, "env", _check_env(self.env, "env"))
-        if isinstance(self.residual, Mapping):
-            object.__setattr__(self, "residual", ResidualSpec.from_dict(self.residual))
-        elif self.residual is not None and not isinstance(self.residual, ResidualSpec):
-            raise ValueError(f"residual must be a mapping or null, got {self.residual!r}")
-        if isinstance(self.training_reward, Mapping):
-            object.__setattr__(self, "training_reward", TrackingReward.from_dict(self.training_reward))
-        elif self.training_reward is not None and not isinstance(self.training_reward, TrackingReward):
-            raise ValueError(f"training_reward must be a mapping or null, got {self.training_reward!r}")
+        super().__post_init__()
         if self.training_reward is not None and self.residual is None:
             raise ValueError("training_reward needs a residual composition (residual: ...)")
-        for name in ("zero_init", "normalize"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        if not isinstance(self.hyperparameters, Mapping):
-            raise ValueError(f"hyperparameters must be a mapping, got {self.hyperparameters!r}")
         check_hyperparameters(self.algorithm, self.hyperparameters)
-        if isinstance(self.evaluation, Mapping):
-            object.__setattr__(
-                self,
-                "evaluation",
-                EvaluationConfig(**check_fields(EvaluationConfig, self.evaluation, "evaluation", noun="key")),
-            )
-        if isinstance(self.checkpoint, Mapping):
-            object.__setattr__(
-                self,
-                "checkpoint",
-                CheckpointConfig(**check_fields(CheckpointConfig, self.checkpoint, "checkpoint", noun="key")),
-            )
 
     @classmethod
     def from_dict(cls, values: Any) -> TrainConfig:

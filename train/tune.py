@@ -45,6 +45,7 @@ from typing import Any
 from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.scenario.presets import PRESETS
+from mecanum_gym.specs import check_int
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
@@ -269,8 +270,7 @@ def check_study(
         raise ValueError(f"unknown controller {controller!r}; known: {sorted(SEARCH_SPACES)}")
     if scenario not in PRESETS:
         raise ValueError(f"unknown scenario {scenario!r}; known: {sorted(PRESETS)}")
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ValueError(f"trials must be a whole number >= 1, got {trials!r}")
+    check_int(trials, "trials", at_least=1)
     path = Path(study_dir) / f"{controller}_{scenario}"
     if not resume and path.exists():
         raise ValueError(f"{path} already holds a study; pass --resume or another --study-dir")

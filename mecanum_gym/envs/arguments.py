@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
 
@@ -11,7 +12,7 @@ from mecanum_gym.envs.simulator import SimulationConfig
 from mecanum_gym.scenario.presets import make_scenario
 from mecanum_gym.scenario.scenarios import Scenario
 
-__all__ = ["check_real_dtype", "split_kwargs"]
+__all__ = ["check_env_kwargs", "check_real_dtype", "split_kwargs"]
 
 _CONFIG_KEYS = frozenset(f.name for f in fields(SimulationConfig))
 
@@ -39,3 +40,15 @@ def split_kwargs(
     config = SimulationConfig(**{k: v for k, v in kwargs.items() if k in _CONFIG_KEYS})
     overrides = {k: v for k, v in kwargs.items() if k not in _CONFIG_KEYS}
     return make_scenario(scenario, **overrides), config
+
+
+def check_env_kwargs(value: Any, where: str) -> dict[str, Any]:
+    """A copy of the env arguments ``value`` (``scenario`` and the rest), after building what they describe.
+
+    :raises ValueError: not a mapping (naming ``where``), or a bad scenario or config.
+    """
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{where} must be a mapping of MecanumTrack-v0 arguments, got {value!r}")
+    kwargs = dict(value)
+    split_kwargs(kwargs.get("scenario", "paper"), {k: v for k, v in kwargs.items() if k != "scenario"})
+    return kwargs

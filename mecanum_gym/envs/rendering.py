@@ -58,6 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 from mecanum_gym.envs.simulator import SimulationConfig
 from mecanum_gym.scenario.robot import body_to_world
 from mecanum_gym.scenario.scenarios import Scenario
+from mecanum_gym.specs import check_int, check_real
 
 __all__ = ["COLOURS", "WHEEL_CORNERS", "Renderer", "import_pygame"]
 
@@ -139,10 +140,8 @@ class Renderer:
     def __init__(
         self, scenario: Scenario, config: SimulationConfig, width: int = 400, height: int = 400
     ) -> None:
-        for name, value in (("width", width), ("height", height)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 16:
-                raise ValueError(f"{name} must be a whole number of pixels >= 16, got {value!r}")
-        self.width, self.height = int(width), int(height)
+        self.width = check_int(width, "width (pixels)", at_least=16)
+        self.height = check_int(height, "height (pixels)", at_least=16)
         robot = scenario.robot
         self._half_size = np.array([robot.half_width, robot.half_length])
         self._wheel_radius = robot.wheel_radius
@@ -257,8 +256,7 @@ class Renderer:
         :raises gymnasium.error.DependencyNotInstalled: pygame is not installed.
         :raises pygame.error: no window can be opened (no display).
         """
-        if not (isinstance(fps, (int, float, np.integer, np.floating)) and 0.0 < fps < math.inf):
-            raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+        check_real(fps, "fps", above=0.0)
         pygame = import_pygame()
         if self._last is None:
             raise ResetNeeded("call Renderer.reset(info) before show(fps)")

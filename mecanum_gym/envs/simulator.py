@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -32,7 +32,7 @@ from mecanum_gym.scenario.plant import (
 from mecanum_gym.scenario.plant_cache import PlantRowCache
 from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.scenario.scenarios import EpisodeDraw, Scenario
-from mecanum_gym.specs import check_real
+from mecanum_gym.specs import Checked, check_int, checked, real, whole
 
 __all__ = [
     "EULER_STABILITY_LIMIT",
@@ -74,8 +74,14 @@ TERMINATION_REASONS = {
 }
 
 
+#: The checks of the config's fields.
+_POSITIVE = real(above=0.0)
+_WEIGHT = real(at_least=0.0)
+_SUBSTEPS = whole(at_least=1)
+
+
 @dataclass(frozen=True)
-class SimulationConfig:
+class SimulationConfig(Checked):
     """How the scenario is simulated and scored.
 
     :param control_period: time between two actions, s (the torque is held in between). The
@@ -88,7 +94,8 @@ class SimulationConfig:
         ``tests/test_integrator.py``); the fastest wheel mode of the paper robot decays at
         14 1/s, far inside RK4's stability region at 10 ms. At most as many as keep the physics
         step ``control_period / physics_substeps`` at or above :data:`MIN_PHYSICS_STEP` (1e-6 s).
-        With ``traction`` each physics step is cut into ``slip_substeps`` steps of the slip model.
+        With ``traction`` each physics step is cut into ``slip_substeps`` steps of the slip model,
+        which must be at least :data:`MIN_PHYSICS_STEP` too (checked with the scenario).
     :param error_bound: the episode terminates when the position error exceeds it, m.
     :param reward_position_scale: ``sigma_p`` of the reward, m.
     :param reward_heading_scale: ``sigma_phi`` of the reward, rad.
@@ -101,32 +108,17 @@ class SimulationConfig:
         figures); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
     """
 
-    control_period: float = 0.01
-    physics_substeps: int = 1
-    error_bound: float = 3.0
-    reward_position_scale: float = 0.1
-    reward_heading_scale: float = 0.1
-    reward_effort_weight: float = 0.05
-    reward_rate_weight: float = 0.0
-    slip_substeps: int = 4
+    control_period: float = checked(0.01, _POSITIVE)
+    physics_substeps: int = checked(1, _SUBSTEPS)
+    error_bound: float = checked(3.0, _POSITIVE)
+    reward_position_scale: float = checked(0.1, _POSITIVE)
+    reward_heading_scale: float = checked(0.1, _POSITIVE)
+    reward_effort_weight: float = checked(0.05, _WEIGHT)
+    reward_rate_weight: float = checked(0.0, _WEIGHT)
+    slip_substeps: int = checked(4, _SUBSTEPS)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            check_real(getattr(self, f.name), f.name)
-        for name in ("physics_substeps", "slip_substeps"):
-            substeps: Any = getattr(self, name)
-            if isinstance(substeps, float) and not substeps.is_integer():
-                raise ValueError(f"{name} must be a whole number, got {substeps!r}")
-            object.__setattr__(self, name, int(substeps))
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        positive = ("control_period", "error_bound", "reward_position_scale", "reward_heading_scale")
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("reward_effort_weight", "reward_rate_weight"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        super().__post_init__()
         if self.control_period < MIN_CONTROL_PERIOD:
             raise ValueError(
                 f"control_period must be >= {MIN_CONTROL_PERIOD} s (100 kHz, the finest period the "
@@ -191,9 +183,7 @@ class BatchSimulator:
     """
 
     def __init__(self, scenario: Scenario, config: SimulationConfig, num_rows: int) -> None:
-        if int(num_rows) != num_rows or num_rows < 1:
-            raise ValueError(f"the number of robots must be a whole number >= 1, got {num_rows!r}")
-        n = int(num_rows)
+        n = check_int(num_rows, "the number of robots", at_least=1)
         self.scenario = scenario
         self.config = config
         self.num_rows = n
@@ -201,6 +191,12 @@ class BatchSimulator:
         if self.max_steps < 1:
             raise ValueError(
                 f"duration {scenario.duration} s is shorter than one control period {config.control_period} s"
+            )
+        slip_step = config.physics_step / config.slip_substeps
+        if scenario.body_model == "traction" and slip_step < MIN_PHYSICS_STEP * (1.0 - 1e-12):
+            raise ValueError(
+                f"slip_substeps={config.slip_substeps} makes the slip model's step {slip_step:.6g} s; "
+                f"it must be >= {MIN_PHYSICS_STEP} s"
             )
         for robot in scenario.uncertainty.corners(scenario.robot):
             self._check_stable(robot, scenario.actuator)

@@ -31,6 +31,7 @@ from mecanum_gym.evaluation.metrics import (
 )
 from mecanum_gym.scenario.robot import RobotParams
 from mecanum_gym.scenario.scenarios import Scenario
+from mecanum_gym.specs import check_int
 
 __all__ = ["EvaluationResult", "Policy", "PolicyFactory", "check_seeds", "evaluate"]
 
@@ -100,13 +101,7 @@ def check_seeds(seeds: Iterable[int]) -> tuple[int, ...]:
     values = list(seeds)
     if not values:
         raise ValueError("seeds must not be empty")
-    bad = [s for s in values if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer))]
-    if bad:
-        raise ValueError(f"seeds must be whole numbers (int), got {bad}")
-    negative = [int(s) for s in values if s < 0]
-    if negative:
-        raise ValueError(f"seeds must be >= 0, got {negative}")
-    out = tuple(int(s) for s in values)
+    out = tuple(check_int(s, f"seeds[{i}]", at_least=0) for i, s in enumerate(values))
     duplicates = sorted({s for s in out if out.count(s) > 1})
     if duplicates:
         raise ValueError(f"seeds must be distinct, got duplicates {duplicates}")

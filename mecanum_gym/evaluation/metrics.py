@@ -174,8 +174,7 @@ def inferred_disturbance_window(time: ArrayLike, disturbance: ArrayLike) -> tupl
 def _check_options(
     settle_time: float, disturbance_window: tuple[float, float] | None, torque_limit: float | None
 ) -> None:
-    if check_real(settle_time, "settle_time") < 0.0:
-        raise ValueError(f"settle_time must be >= 0, got {settle_time!r}")
+    check_real(settle_time, "settle_time", at_least=0.0)
     if disturbance_window is not None:
         window = np.asarray(disturbance_window, dtype=np.float64)
         if window.shape != (2,) or not np.all(np.isfinite(window)) or window[0] > window[1]:
@@ -183,8 +182,8 @@ def _check_options(
                 "disturbance_window must be (start, end) seconds with start <= end, "
                 f"got {disturbance_window!r}"
             )
-    if torque_limit is not None and check_real(torque_limit, "torque_limit") <= 0.0:
-        raise ValueError(f"torque_limit must be > 0 or None, got {torque_limit!r}")
+    if torque_limit is not None:
+        check_real(torque_limit, "torque_limit", above=0.0)
 
 
 def _safe_ratio(num: NDArray[np.float64], den: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -13,17 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from mecanum_gym.specs import Range, check_effect, make_from, plain_data, sample_ranges
+from mecanum_gym.specs import Number, Sampled, checked, make_from, number_or_range, optional
 
 __all__ = ["Actuator", "make_actuator"]
 
-Number = float | Range
-
 
 @dataclass(frozen=True)
-class Actuator:
+class Actuator(Sampled):
     """What lies between the commanded and the applied wheel torque (all zero / None: nothing).
 
     :param delay: s; the command reaches the motor this much later, a whole number of control
@@ -38,21 +34,12 @@ class Actuator:
         while it turns, holding it at rest while the other torques on it stay below it.
     """
 
-    delay: Number = 0.0
-    time_constant: Number = 0.0
-    no_load_speed: Number | None = None
-    coulomb_friction: Number = 0.0
+    prefix = "actuator"
 
-    def __post_init__(self) -> None:
-        check_effect(self, "actuator", optional="no_load_speed")
-
-    def sample(self, rng: np.random.Generator) -> Actuator:
-        """The actuator of one episode, drawing the ranges from ``rng`` in field order."""
-        return sample_ranges(self, rng)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-data form."""
-        return plain_data(self)
+    delay: Number = checked(0.0, number_or_range())
+    time_constant: Number = checked(0.0, number_or_range())
+    no_load_speed: Number | None = checked(None, optional(number_or_range(above=0.0)))
+    coulomb_friction: Number = checked(0.0, number_or_range())
 
 
 def make_actuator(spec: Any) -> Actuator:

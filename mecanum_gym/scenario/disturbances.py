@@ -26,14 +26,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.physics import layout
-from mecanum_gym.specs import Named, Range, build, draw
+from mecanum_gym.specs import Named, Number, build, checked, draw, number_or_range
 
 __all__ = [
     "DISTURBANCES",
@@ -43,66 +43,54 @@ __all__ = [
     "SquareWave",
     "Step",
     "WhiteNoise",
+    "Windowed",
     "encode_disturbances",
     "make_disturbances",
     "paper_disturbance",
 ]
 
-Number = float | Range
+#: The checks of the numbers: any sign, >= 0, > 0 (finite, each a number or a range); the end of a
+#: window may be infinite.
+_SIGNED = number_or_range(signed=True)
+_NONNEGATIVE = number_or_range()
+_POSITIVE = number_or_range(above=0.0)
+_END = number_or_range(finite=False)
+_WHEELS = (1, 2, 3, 4)
 
 
-@dataclass(frozen=True)
+def check_wheels(wheels: Any, where: str) -> tuple[int, ...]:
+    """``wheels`` as a tuple of distinct wheel numbers 1..4 (``"all"``: every wheel).
+
+    :raises ValueError: naming ``where``.
+    """
+    if isinstance(wheels, str):
+        if wheels != "all":
+            raise ValueError(f"{where} must be 'all' or a list of 1..4, got {wheels!r}")
+        return _WHEELS
+    if not isinstance(wheels, Iterable):
+        raise ValueError(f"{where} must be 'all' or a list of wheel numbers 1..4, got {wheels!r}")
+    wheels = tuple(wheels)
+    if (
+        not wheels
+        or any(
+            isinstance(w, (bool, np.bool_)) or not isinstance(w, (int, np.integer)) or w not in _WHEELS
+            for w in wheels
+        )
+        or len(set(wheels)) != len(wheels)
+    ):
+        raise ValueError(f"{where} must be distinct wheel numbers 1..4, got {wheels!r}")
+    return tuple(int(w) for w in wheels)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Disturbance(Named):
-    """Base class: one disturbance torque term."""
+    """Base class: one disturbance torque term.
+
+    :param wheels: the wheels it acts on (numbers 1 to 4, or ``"all"``).
+    """
 
     kind: ClassVar[int]
-    not_numbers: ClassVar[frozenset[str]] = frozenset({"wheels"})
-    #: The numeric fields that may be infinite.
-    may_be_infinite: ClassVar[frozenset[str]] = frozenset({"end"})
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for field in fields(self):
-            value = getattr(self, field.name)
-            if field.name not in self.not_numbers | self.may_be_infinite and not np.all(np.isfinite(value)):
-                raise ValueError(f"{self.name}.{field.name} must be finite, got {value!r}")
-        object.__setattr__(self, "wheels", self._check_wheels(self.wheels))  # type: ignore[attr-defined]
-        self._check_window()
-
-    def _check_wheels(self, wheels: Any) -> tuple[int, ...]:
-        if isinstance(wheels, str):
-            if wheels != "all":
-                raise ValueError(f"{self.name}.wheels must be 'all' or a list of 1..4, got {wheels!r}")
-            return (1, 2, 3, 4)
-        if not isinstance(wheels, Iterable):
-            raise ValueError(
-                f"{self.name}.wheels must be 'all' or a list of wheel numbers 1..4, got {wheels!r}"
-            )
-        wheels = tuple(wheels)
-        if (
-            not wheels
-            or any(isinstance(w, (bool, np.bool_)) or w not in (1, 2, 3, 4) for w in wheels)
-            or len(set(wheels)) != len(wheels)
-        ):
-            raise ValueError(f"{self.name}.wheels must be distinct wheel numbers 1..4, got {wheels!r}")
-        return tuple(int(w) for w in wheels)
-
-    def _check_window(self) -> None:
-        """Check that ``start`` comes before ``end``.
-
-        The latest start must be at most the earliest end, and not equal to it when both are fixed
-        (an empty window never acts).
-        """
-        start, end = getattr(self, "start", None), getattr(self, "end", None)
-        if start is None or end is None:
-            return
-        latest_start, earliest_end = np.max(start), np.min(end)
-        fixed = not isinstance(start, tuple) and not isinstance(end, tuple)
-        if latest_start > earliest_end or (fixed and latest_start == earliest_end):
-            raise ValueError(
-                f"{self.name} acts for start <= t <= end and needs start < end "
-                f"(every draw of start before every draw of end), got start={start!r}, end={end!r}"
-            )
+    wheels: Sequence[int] | str = checked("all", check_wheels)
 
     #: The fields that give the kernel row's ``(amplitude, angular_frequency, phase, start,
     #: end)``, in order; ``None`` stands for 0.
@@ -117,59 +105,65 @@ class Disturbance(Named):
         row = np.zeros(layout.DIST_COLS)
         row[0] = self.kind
         row[1:6] = self._row(rng)
-        for wheel in self.wheels:  # type: ignore[attr-defined]
-            row[5 + wheel] = 1.0
+        for wheel in self.wheels:  # a tuple of wheel numbers, once checked
+            row[5 + int(wheel)] = 1.0
         return row
 
 
-@dataclass(frozen=True)
-class Sine(Disturbance):
+@dataclass(frozen=True, kw_only=True)
+class Windowed(Disturbance):
+    """Base class of the terms that act for ``start <= t <= end`` (s).
+
+    The window must not be empty: the latest start at most the earliest end, and not equal to it
+    when both are fixed.
+    """
+
+    start: Number = checked(0.0, _NONNEGATIVE)
+    end: Number = checked(math.inf, _END)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        start, end = self.start, self.end
+        latest_start, earliest_end = np.max(start), np.min(end)
+        fixed = not isinstance(start, tuple) and not isinstance(end, tuple)
+        if latest_start > earliest_end or (fixed and latest_start == earliest_end):
+            raise ValueError(
+                f"{self.name} acts for start <= t <= end and needs start < end "
+                f"(every draw of start before every draw of end), got start={start!r}, end={end!r}"
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sine(Windowed):
     """``amplitude * sin(angular_frequency * t + phase)`` for ``start <= t <= end``."""
 
     name: ClassVar[str] = "sine"
     kind: ClassVar[int] = layout.DIST_SINE
-    signed: ClassVar[frozenset[str]] = frozenset({"amplitude", "phase", "angular_frequency"})
-    amplitude: Number = 2.0
-    angular_frequency: Number = 1.0
-    phase: Number = 0.0
-    start: Number = 0.0
-    end: Number = math.inf
-    wheels: Sequence[int] | str = "all"
+    amplitude: Number = checked(2.0, _SIGNED)
+    angular_frequency: Number = checked(1.0, _SIGNED)
+    phase: Number = checked(0.0, _SIGNED)
 
 
-@dataclass(frozen=True)
-class Step(Disturbance):
+@dataclass(frozen=True, kw_only=True)
+class Step(Windowed):
     """A constant ``amplitude`` for ``start <= t <= end``."""
 
     name: ClassVar[str] = "step"
     kind: ClassVar[int] = layout.DIST_RECT
-    signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
-    amplitude: Number = 2.0
-    start: Number = 10.0
-    end: Number = math.inf
-    wheels: Sequence[int] | str = "all"
-
     row_fields: ClassVar[tuple[str | None, ...]] = ("amplitude", None, None, "start", "end")
+    amplitude: Number = checked(2.0, _SIGNED)
+    start: Number = checked(10.0, _NONNEGATIVE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Impulse(Disturbance):
-    """A rectangular pulse of ``amplitude`` during ``[time, time + duration]``."""
+    """A rectangular pulse of ``amplitude`` during ``[time, time + duration]`` (``duration > 0``)."""
 
     name: ClassVar[str] = "impulse"
     kind: ClassVar[int] = layout.DIST_RECT
-    signed: ClassVar[frozenset[str]] = frozenset({"amplitude"})
-    amplitude: Number = 20.0
-    time: Number = 10.0
-    duration: Number = 0.05
-    wheels: Sequence[int] | str = "all"
-
-    def _check_window(self) -> None:
-        """A pulse of no length never acts."""
-        if np.min(self.duration) <= 0.0:
-            raise ValueError(
-                f"impulse.duration must be > 0 (a pulse of no length never acts), got {self.duration!r}"
-            )
+    amplitude: Number = checked(20.0, _SIGNED)
+    time: Number = checked(10.0, _NONNEGATIVE)
+    duration: Number = checked(0.05, _POSITIVE)
 
     def _row(self, rng: np.random.Generator) -> list[float]:
         """The pulse as a window ``[time, time + duration]``."""
@@ -177,7 +171,7 @@ class Impulse(Disturbance):
         return [draw(self.amplitude, rng), 0.0, 0.0, start, start + draw(self.duration, rng)]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SquareWave(Sine):
     """``amplitude * sign(sin(angular_frequency * t + phase))`` for ``start <= t <= end``.
 
@@ -186,21 +180,17 @@ class SquareWave(Sine):
 
     name: ClassVar[str] = "square_wave"
     kind: ClassVar[int] = layout.DIST_SQUARE_WAVE
-    amplitude: Number = 1.0
+    amplitude: Number = checked(1.0, _SIGNED)
 
 
-@dataclass(frozen=True)
-class WhiteNoise(Disturbance):
+@dataclass(frozen=True, kw_only=True)
+class WhiteNoise(Windowed):
     """Gaussian torque of standard deviation ``std``, held over each control period."""
 
     name: ClassVar[str] = "white_noise"
     kind: ClassVar[int] = layout.DIST_WHITE_NOISE
-    std: Number = 0.5
-    start: Number = 0.0
-    end: Number = math.inf
-    wheels: Sequence[int] | str = "all"
-
     row_fields: ClassVar[tuple[str | None, ...]] = ("std", None, None, "start", "end")
+    std: Number = checked(0.5, _NONNEGATIVE)
 
 
 DISTURBANCES: dict[str, type[Disturbance]] = {

@@ -53,7 +53,7 @@ from mecanum_gym.scenario.robot import (
     inverse_kinematics_matrix,
 )
 from mecanum_gym.scenario.sensors import Sensors
-from mecanum_gym.specs import Range
+from mecanum_gym.specs import Number
 
 __all__ = [
     "encode_body",
@@ -65,8 +65,6 @@ __all__ = [
     "line_rate",
     "whole_periods",
 ]
-
-Number = float | Range
 
 #: Relative tolerance of "a whole number of control periods".
 PERIOD_TOLERANCE = 1e-9

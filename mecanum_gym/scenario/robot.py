@@ -17,12 +17,12 @@ uses the one consistent with the kinematics.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mecanum_gym.specs import check_fields, check_real
+from mecanum_gym.specs import Checked, check_fields, checked, real
 
 __all__ = [
     "RobotParams",
@@ -34,8 +34,12 @@ __all__ = [
 ]
 
 
+#: Every parameter is a finite number > 0 but the friction, which may be 0.
+_POSITIVE = real(above=0.0)
+
+
 @dataclass(frozen=True)
-class RobotParams:
+class RobotParams(Checked):
     """Physical parameters of the robot; the defaults are those of the paper's section 4.
 
     :param mass: total mass ``m`` of the robot, kg (the paper's "M0 = 98 kg").
@@ -47,23 +51,15 @@ class RobotParams:
     :param half_width: ``W``, distance from the centre to the wheel planes along the robot's x, m.
     """
 
-    mass: float = 98.0
-    yaw_inertia: float = 4.1
-    wheel_inertia: float = 0.029
-    friction: float = 0.4
-    wheel_radius: float = 0.09
-    half_length: float = 0.52
-    half_width: float = 0.36
+    prefix = "RobotParams"
 
-    def __post_init__(self) -> None:
-        for field in fields(self):
-            value = check_real(getattr(self, field.name), f"RobotParams.{field.name}")
-            object.__setattr__(self, field.name, value)
-            if field.name == "friction":
-                if value < 0.0:
-                    raise ValueError(f"RobotParams.friction must be >= 0, got {value!r}")
-            elif value <= 0.0:
-                raise ValueError(f"RobotParams.{field.name} must be > 0, got {value!r}")
+    mass: float = checked(98.0, _POSITIVE)
+    yaw_inertia: float = checked(4.1, _POSITIVE)
+    wheel_inertia: float = checked(0.029, _POSITIVE)
+    friction: float = checked(0.4, real(at_least=0.0))
+    wheel_radius: float = checked(0.09, _POSITIVE)
+    half_length: float = checked(0.52, _POSITIVE)
+    half_width: float = checked(0.36, _POSITIVE)
 
     @property
     def lever(self) -> float:
@@ -73,10 +69,6 @@ class RobotParams:
     def replace(self, **changes: float) -> RobotParams:
         """Return a copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **check_fields(RobotParams, changes, "robot", noun="parameter"))
-
-    def to_dict(self) -> dict[str, float]:
-        """The parameters as a plain dict (for YAML, JSON and ``info``)."""
-        return asdict(self)
 
 
 def inverse_kinematics_matrix(params: RobotParams) -> NDArray[np.float64]:

@@ -10,9 +10,8 @@ The named presets are :mod:`mecanum_gym.scenario.presets`'s;
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -21,11 +20,11 @@ from numpy.typing import NDArray
 from mecanum_gym.scenario.actuator import Actuator, make_actuator
 from mecanum_gym.scenario.disturbances import Disturbance, encode_disturbances, make_disturbances
 from mecanum_gym.scenario.robot import RobotParams
-from mecanum_gym.scenario.sensors import SensorNoise, Sensors, make_sensors
+from mecanum_gym.scenario.sensors import SensorNoise, Sensors, make_sensor_noise, make_sensors
 from mecanum_gym.scenario.traction import Traction, make_traction
 from mecanum_gym.scenario.trajectories import Trajectory, evaluate_row, make_trajectory
 from mecanum_gym.scenario.uncertainty import ParameterUncertainty, make_uncertainty
-from mecanum_gym.specs import check_fields, check_real, check_value, to_spec
+from mecanum_gym.specs import Check, Checked, check_fields, checked, one_of, real, text, to_spec, vector
 
 __all__ = ["RIGID_DYNAMICS", "EpisodeDraw", "Scenario", "reset_options"]
 
@@ -70,17 +69,31 @@ class EpisodeDraw:
     traction: tuple[float, float, NDArray[np.float64]] | None = None
 
 
-def _vector3(value: Any, where: str, *, nonnegative: bool = False) -> tuple[float, float, float]:
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
-        raise ValueError(f"{where} must be three numbers (x, y, phi), got {value!r}")
-    x, y, phi = (check_real(v, f"{where}[{i}]") for i, v in enumerate(value))
-    if nonnegative and min(x, y, phi) < 0.0:
-        raise ValueError(f"{where} must be >= 0, got {value!r}")
-    return x, y, phi
+def _part(make: Callable[[Any], Any]) -> Check:
+    """The check of a part of a scenario that ``make`` builds from plain data (or takes as it is)."""
+
+    def check(value: Any, where: str) -> Any:
+        return make(value)
+
+    return check
+
+
+def _robot(value: Any, where: str) -> RobotParams:
+    """The nominal robot: an instance, or a mapping of parameters that replace the defaults."""
+    if isinstance(value, Mapping):
+        return RobotParams().replace(**value)
+    if not isinstance(value, RobotParams):
+        raise ValueError(f"{where} must be RobotParams or a mapping, got {value!r}")
+    return value
+
+
+#: A pose (x, y, phi) and its half-widths.
+_POSE = vector(3, real())
+_SPREAD = vector(3, real(at_least=0.0))
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Scenario(Checked):
     """One experiment: reference, plant, disturbances, noise, limits and start.
 
     :param name: a label.
@@ -107,61 +120,39 @@ class Scenario:
         model, whose limit of infinite grip is ``newton_euler``.
     """
 
-    name: str = "custom"
-    trajectory: Trajectory = field(default_factory=lambda: make_trajectory("circle"))
-    disturbances: tuple[Disturbance, ...] = ()
-    robot: RobotParams = field(default_factory=RobotParams)
-    uncertainty: ParameterUncertainty = field(default_factory=ParameterUncertainty)
-    sensor_noise: SensorNoise = field(default_factory=SensorNoise)
-    actuator: Actuator = field(default_factory=Actuator)
-    sensors: Sensors = field(default_factory=Sensors)
-    torque_limit: float = 30.0
-    duration: float = 30.0
-    initial_offset: tuple[float, float, float] = (0.0, -1.0, 0.0)
-    initial_offset_range: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    description: str = ""
-    dynamics: str = "paper"
-    traction: Traction | None = None
+    name: str = checked("custom", text())
+    trajectory: Trajectory = checked(check=_part(make_trajectory), factory=lambda: make_trajectory("circle"))
+    disturbances: tuple[Disturbance, ...] = checked((), _part(make_disturbances))
+    robot: RobotParams = checked(check=_robot, factory=RobotParams)
+    uncertainty: ParameterUncertainty = checked(check=_part(make_uncertainty), factory=ParameterUncertainty)
+    sensor_noise: SensorNoise = checked(check=_part(make_sensor_noise), factory=SensorNoise)
+    actuator: Actuator = checked(check=_part(make_actuator), factory=Actuator)
+    sensors: Sensors = checked(check=_part(make_sensors), factory=Sensors)
+    torque_limit: float = checked(30.0, real(above=0.0))
+    duration: float = checked(30.0, real(above=0.0))
+    initial_offset: tuple[float, float, float] = checked((0.0, -1.0, 0.0), _POSE)
+    initial_offset_range: tuple[float, float, float] = checked((0.0, 0.0, 0.0), _SPREAD)
+    description: str = checked("", text())
+    dynamics: str = checked("paper", one_of(*RIGID_DYNAMICS))
+    traction: Traction | None = checked(None, _part(make_traction))
 
     def __post_init__(self) -> None:
-        if self.dynamics not in RIGID_DYNAMICS:
-            raise ValueError(f"dynamics must be one of {list(RIGID_DYNAMICS)}, got {self.dynamics!r}")
-        object.__setattr__(self, "traction", make_traction(self.traction))
-        object.__setattr__(self, "trajectory", make_trajectory(self.trajectory))
-        object.__setattr__(self, "disturbances", make_disturbances(self.disturbances))
-        object.__setattr__(self, "uncertainty", make_uncertainty(self.uncertainty))
-        robot = self.robot
-        if isinstance(robot, Mapping):
-            robot = RobotParams().replace(**robot)
-        if not isinstance(robot, RobotParams):
-            raise ValueError(f"robot must be RobotParams or a mapping, got {robot!r}")
-        object.__setattr__(self, "robot", robot)
-        noise = self.sensor_noise
-        if isinstance(noise, Mapping):
-            noise = SensorNoise(**check_fields(SensorNoise, noise, "sensor_noise"))
-        if not isinstance(noise, SensorNoise):
-            raise ValueError(f"sensor_noise must be SensorNoise or a mapping, got {noise!r}")
-        object.__setattr__(self, "sensor_noise", noise)
-        object.__setattr__(self, "actuator", make_actuator(self.actuator))
+        super().__post_init__()
+        for where, value in (
+            ("actuator.delay", self.actuator.delay),
+            ("sensors.latency", self.sensors.latency),
+        ):
+            if (value[1] if isinstance(value, tuple) else value) >= self.duration:
+                raise ValueError(
+                    f"{where} must be shorter than the episode ({self.duration} s), got {value!r}"
+                )
         if self.traction is not None:
-            self.traction.check(robot)
+            self.traction.check(self.robot)
         if self.body_model == "newton_euler" and self.actuator.coulomb_friction != 0.0:
             raise ValueError(
                 "actuator.coulomb_friction is modelled with the paper's dynamics and with traction, "
                 "not with newton_euler"
             )
-        object.__setattr__(self, "sensors", make_sensors(self.sensors))
-        for name in ("torque_limit", "duration"):
-            value = check_value(getattr(self, name), name, allow_range=False)
-            if not (0.0 < value < math.inf):  # type: ignore[operator]
-                raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "initial_offset", _vector3(self.initial_offset, "initial_offset"))
-        object.__setattr__(
-            self,
-            "initial_offset_range",
-            _vector3(self.initial_offset_range, "initial_offset_range", nonnegative=True),
-        )
 
     @property
     def body_model(self) -> str:
@@ -202,7 +193,7 @@ class Scenario:
         start, _, _ = evaluate_row(trajectory, [0.0])
         pose = start[0] + offset
         if options.get("initial_pose") is not None:
-            pose = np.asarray(_vector3(options["initial_pose"], "options['initial_pose']"))
+            pose = np.asarray(_POSE(options["initial_pose"], "options['initial_pose']"))
         if options.get("robot") is not None:
             if not isinstance(options["robot"], Mapping):
                 raise ValueError("options['robot'] must be a mapping of parameter values")
@@ -220,7 +211,7 @@ class Scenario:
             "disturbances": [to_spec(d) for d in self.disturbances],
             "robot": self.robot.to_dict(),
             "uncertainty": self.uncertainty.to_dict(),
-            "sensor_noise": {f.name: getattr(self.sensor_noise, f.name) for f in fields(SensorNoise)},
+            "sensor_noise": self.sensor_noise.to_dict(),
             "actuator": self.actuator.to_dict(),
             "sensors": self.sensors.to_dict(),
             "torque_limit": self.torque_limit,

@@ -9,21 +9,16 @@ and the kernel's observation (noise).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
+from mecanum_gym.specs import Checked, Number, Sampled, checked, make_from, number_or_range, optional, real
 
-from mecanum_gym.specs import Range, check_effect, check_value, make_from, plain_data, sample_ranges
-
-__all__ = ["SensorNoise", "Sensors", "make_sensors"]
-
-Number = float | Range
+__all__ = ["SensorNoise", "Sensors", "make_sensor_noise", "make_sensors"]
 
 
 @dataclass(frozen=True)
-class Sensors:
+class Sensors(Sampled):
     """How the measured pose and wheel speeds differ from the true ones, besides their noise.
 
     :param latency: s; the measured pose and wheel speeds in the observation are this old, a
@@ -35,19 +30,10 @@ class Sensors:
         period (a drawn count is rounded to the nearest whole number).
     """
 
-    latency: Number = 0.0
-    encoder_counts: Number | None = None
+    prefix = "sensors"
 
-    def __post_init__(self) -> None:
-        check_effect(self, "sensors", optional="encoder_counts")
-
-    def sample(self, rng: np.random.Generator) -> Sensors:
-        """The sensors of one episode, drawing the ranges from ``rng`` in field order."""
-        return sample_ranges(self, rng)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-data form."""
-        return plain_data(self)
+    latency: Number = checked(0.0, number_or_range())
+    encoder_counts: Number | None = checked(None, optional(number_or_range(above=0.0)))
 
 
 def make_sensors(spec: Any) -> Sensors:
@@ -59,7 +45,7 @@ def make_sensors(spec: Any) -> Sensors:
 
 
 @dataclass(frozen=True)
-class SensorNoise:
+class SensorNoise(Checked):
     """Standard deviations of the Gaussian noise on the measurements (0: none).
 
     :param position: on the measured x and y, m.
@@ -67,13 +53,16 @@ class SensorNoise:
     :param wheel_speed: on each measured wheel speed, rad/s.
     """
 
-    position: float = 0.0
-    heading: float = 0.0
-    wheel_speed: float = 0.0
+    prefix = "sensor_noise"
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = check_value(getattr(self, f.name), f"sensor_noise.{f.name}")
-            if isinstance(value, tuple) or not math.isfinite(value):
-                raise ValueError(f"sensor_noise.{f.name} must be a finite number >= 0")
-            object.__setattr__(self, f.name, value)
+    position: float = checked(0.0, real(at_least=0.0))
+    heading: float = checked(0.0, real(at_least=0.0))
+    wheel_speed: float = checked(0.0, real(at_least=0.0))
+
+
+def make_sensor_noise(spec: Any) -> SensorNoise:
+    """From None (no noise), a mapping of standard deviations or an instance.
+
+    :raises ValueError: unknown field or invalid value.
+    """
+    return make_from(SensorNoise, spec, "sensor_noise")

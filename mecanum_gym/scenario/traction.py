@@ -34,16 +34,15 @@ parameters, about the geometric centre.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mecanum_gym.scenario.robot import RobotParams
-from mecanum_gym.specs import Range, check_fields, check_value, draw
+from mecanum_gym.specs import Checked, Number, check_fields, checked, draw, number_or_range, real, vector
 
 __all__ = ["GRAVITY", "WHEEL_SIGNS", "Traction", "make_traction", "normal_loads"]
 
@@ -73,7 +72,7 @@ def normal_loads(robot: RobotParams, com_offset: tuple[float, float] = (0.0, 0.0
 
 
 @dataclass(frozen=True)
-class Traction:
+class Traction(Checked):
     """The floor's grip on the rollers. Any number may be ``[low, high]``, drawn at each reset.
 
     :param friction_coefficient: ``mu``, the bound of the force along a roller's axis over its
@@ -85,26 +84,11 @@ class Traction:
         normal loads (fixed, not drawn).
     """
 
-    friction_coefficient: float | Range = 0.6
-    slip_velocity_scale: float | Range = 0.02
-    com_offset: tuple[float, float] = (0.0, 0.0)
+    prefix = "traction"
 
-    def __post_init__(self) -> None:
-        for name in ("friction_coefficient", "slip_velocity_scale"):
-            value = check_value(getattr(self, name), f"traction.{name}")
-            for end in value if isinstance(value, tuple) else (value,):
-                if not math.isfinite(end):
-                    raise ValueError(f"traction.{name} must be finite, got {getattr(self, name)!r}")
-                if name == "slip_velocity_scale" and end <= 0.0:
-                    raise ValueError(f"traction.slip_velocity_scale must be > 0, got {end!r}")
-            object.__setattr__(self, name, value)
-        offset = self.com_offset
-        if not isinstance(offset, (list, tuple, np.ndarray)) or len(offset) != 2:
-            raise ValueError(f"traction.com_offset must be two numbers (c_x, c_y), got {offset!r}")
-        pair = tuple(check_value(c, "traction.com_offset", signed=True, allow_range=False) for c in offset)
-        if not all(math.isfinite(c) for c in pair):  # type: ignore[arg-type]
-            raise ValueError(f"traction.com_offset must be finite, got {offset!r}")
-        object.__setattr__(self, "com_offset", pair)
+    friction_coefficient: Number = checked(0.6, number_or_range())
+    slip_velocity_scale: Number = checked(0.02, number_or_range(above=0.0))
+    com_offset: tuple[float, float] = checked((0.0, 0.0), vector(2, real()))
 
     def check(self, robot: RobotParams) -> None:
         """Check the offset against the robot's wheel base.
@@ -118,15 +102,6 @@ class Traction:
         mu = draw(self.friction_coefficient, rng)
         scale = draw(self.slip_velocity_scale, rng)
         return mu, scale, normal_loads(robot, self.com_offset)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-data form."""
-        return {
-            f.name: list(getattr(self, f.name))
-            if isinstance(getattr(self, f.name), tuple)
-            else getattr(self, f.name)
-            for f in fields(self)
-        }
 
 
 def make_traction(spec: Any) -> Traction | None:

@@ -32,10 +32,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from mecanum_gym.physics import layout
 from mecanum_gym.physics.trajectories import reference_series
-from mecanum_gym.specs import Named, Range, build, draw
+from mecanum_gym.specs import Named, Number, build, checked, draw, number_or_range
 
 __all__ = [
     "TRAJECTORIES",
+    "CenteredTrajectory",
     "Circle",
     "FigureEight",
     "Line",
@@ -46,19 +47,25 @@ __all__ = [
     "make_trajectory",
 ]
 
-Number = float | Range
+#: The checks of the fields: any sign, >= 0, > 0 (each a number or a range).
+_SIGNED = number_or_range(signed=True)
+_SIZE = number_or_range()
+_POSITIVE = number_or_range(above=0.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Trajectory(Named):
-    """Base class: a reference path; :meth:`encode` turns it into a kernel row."""
+    """Base class: a reference path; :meth:`encode` turns it into a kernel row.
+
+    :param heading: ``phi_d`` at ``t = 0``, rad.
+    :param heading_rate: ``dphi_d / dt``, rad/s.
+    """
 
     kind: ClassVar[int]
     #: The fields that give the kernel row's path parameters, in order.
     path_fields: ClassVar[tuple[str, ...]] = ()
-    signed: ClassVar[frozenset[str]] = frozenset(
-        {"center_x", "center_y", "phase", "heading", "heading_rate", "angular_speed", "x0", "y0", "vx", "vy"}
-    )
+    heading: Number = checked(0.0, _SIGNED)
+    heading_rate: Number = checked(0.0, _SIGNED)
 
     def _path_params(self, rng: np.random.Generator) -> list[float]:
         """The path parameters of the kernel row, drawing any ranges from ``rng``."""
@@ -69,8 +76,8 @@ class Trajectory(Named):
         row = np.zeros(layout.TRAJ_COLS)
         path = self._path_params(rng)
         row[0] = self.kind
-        row[1] = draw(self.heading, rng)  # type: ignore[attr-defined]
-        row[2] = draw(self.heading_rate, rng)  # type: ignore[attr-defined]
+        row[1] = draw(self.heading, rng)
+        row[2] = draw(self.heading_rate, rng)
         row[3 : 3 + len(path)] = path
         return row
 
@@ -79,6 +86,14 @@ class Trajectory(Named):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Pose, velocity and acceleration at ``times``, each of shape ``(len(times), 3)``."""
         return evaluate_row(self.encode(rng or np.random.default_rng(0)), times)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CenteredTrajectory(Trajectory):
+    """Base class of the paths about a centre ``(center_x, center_y)``, m."""
+
+    center_x: Number = checked(0.0, _SIGNED)
+    center_y: Number = checked(0.0, _SIGNED)
 
 
 def evaluate_row(
@@ -94,76 +109,55 @@ def evaluate_row(
     return out[:, 0:3], out[:, 3:6], out[:, 6:9]
 
 
-@dataclass(frozen=True)
-class Circle(Trajectory):
+@dataclass(frozen=True, kw_only=True)
+class Circle(CenteredTrajectory):
     """The paper's circle: ``x = cx + r sin(w t + phase)``, ``y = cy + r cos(w t + phase)``."""
 
     name: ClassVar[str] = "circle"
     kind: ClassVar[int] = layout.TRAJ_CIRCLE
     path_fields: ClassVar[tuple[str, ...]] = ("radius", "angular_speed", "center_x", "center_y", "phase")
-    radius: Number = 2.0
-    angular_speed: Number = 0.25
-    center_x: Number = 0.0
-    center_y: Number = 0.0
-    phase: Number = 0.0
-    heading: Number = 0.0
-    heading_rate: Number = 0.0
+    radius: Number = checked(2.0, _SIZE)
+    angular_speed: Number = checked(0.25, _SIGNED)
+    phase: Number = checked(0.0, _SIGNED)
 
 
-@dataclass(frozen=True)
-class FigureEight(Trajectory):
+@dataclass(frozen=True, kw_only=True)
+class FigureEight(CenteredTrajectory):
     """A lemniscate of Gerono: ``x = cx + a sin(w t)``, ``y = cy + (a/2) sin(2 w t)``."""
 
     name: ClassVar[str] = "figure_eight"
     kind: ClassVar[int] = layout.TRAJ_FIGURE_EIGHT
     path_fields: ClassVar[tuple[str, ...]] = ("size", "angular_speed", "center_x", "center_y")
-    size: Number = 2.0
-    angular_speed: Number = 0.25
-    center_x: Number = 0.0
-    center_y: Number = 0.0
-    heading: Number = 0.0
-    heading_rate: Number = 0.0
+    size: Number = checked(2.0, _SIZE)
+    angular_speed: Number = checked(0.25, _SIGNED)
 
 
-@dataclass(frozen=True)
-class Square(Trajectory):
-    """A square of side ``side`` driven at constant ``speed``, with sharp corners."""
+@dataclass(frozen=True, kw_only=True)
+class Square(CenteredTrajectory):
+    """The perimeter of a square of side ``side`` driven at constant ``speed``, with sharp corners."""
 
     name: ClassVar[str] = "square"
     kind: ClassVar[int] = layout.TRAJ_SQUARE
     path_fields: ClassVar[tuple[str, ...]] = ("side", "speed", "center_x", "center_y")
-    side: Number = 2.0
-    speed: Number = 0.4
-    center_x: Number = 0.0
-    center_y: Number = 0.0
-    heading: Number = 0.0
-    heading_rate: Number = 0.0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for field in ("side", "speed"):
-            value = getattr(self, field)
-            if min(value if isinstance(value, tuple) else (value,)) <= 0.0:
-                raise ValueError(f"square.{field} must be > 0, got {value!r}")
+    side: Number = checked(2.0, _POSITIVE)
+    speed: Number = checked(0.4, _POSITIVE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Line(Trajectory):
     """A straight line at constant velocity: ``(x0, y0) + (vx, vy) t``."""
 
     name: ClassVar[str] = "line"
     kind: ClassVar[int] = layout.TRAJ_LINE
     path_fields: ClassVar[tuple[str, ...]] = ("x0", "y0", "vx", "vy")
-    x0: Number = 0.0
-    y0: Number = 0.0
-    vx: Number = 0.4
-    vy: Number = 0.0
-    heading: Number = 0.0
-    heading_rate: Number = 0.0
+    x0: Number = checked(0.0, _SIGNED)
+    y0: Number = checked(0.0, _SIGNED)
+    vx: Number = checked(0.4, _SIGNED)
+    vy: Number = checked(0.0, _SIGNED)
 
 
-@dataclass(frozen=True)
-class RandomCurve(Trajectory):
+@dataclass(frozen=True, kw_only=True)
+class RandomCurve(CenteredTrajectory):
     """A smooth random curve: per axis, ``sum_k a_k (sin(w_k t + p_k) - sin(p_k))``.
 
     The curve starts at the centre. At each reset the three amplitudes are drawn in
@@ -175,13 +169,9 @@ class RandomCurve(Trajectory):
 
     name: ClassVar[str] = "random"
     kind: ClassVar[int] = layout.TRAJ_RANDOM
-    amplitude: Number = 1.5
-    min_angular_speed: Number = 0.1
-    max_angular_speed: Number = 0.4
-    center_x: Number = 0.0
-    center_y: Number = 0.0
-    heading: Number = 0.0
-    heading_rate: Number = 0.0
+    amplitude: Number = checked(1.5, _SIZE)
+    min_angular_speed: Number = checked(0.1, _SIZE)
+    max_angular_speed: Number = checked(0.4, _SIZE)
 
     def __post_init__(self) -> None:
         super().__post_init__()

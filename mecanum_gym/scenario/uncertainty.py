@@ -7,22 +7,23 @@ uniformly at every reset).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from mecanum_gym.scenario.robot import RobotParams
-from mecanum_gym.specs import Range, check_fields, check_value, draw
+from mecanum_gym.specs import Checked, Number, checked, draw, make_from, number_or_range, plain_data
 
 __all__ = ["ParameterUncertainty", "make_uncertainty"]
 
-Factor = float | Range
+#: A factor is a finite number > 0 or a range of them (the friction's may be 0).
+_FACTOR = number_or_range(above=0.0)
 
 
 @dataclass(frozen=True)
-class ParameterUncertainty:
+class ParameterUncertainty(Checked):
     """Factors from the nominal to the true robot parameters (1.0: exactly known).
 
     :param mass: factor on the mass.
@@ -32,19 +33,13 @@ class ParameterUncertainty:
     :param wheel_radius: factor on the wheel radius (changes the kinematics too).
     """
 
-    mass: Factor = 1.0
-    yaw_inertia: Factor = 1.0
-    wheel_inertia: Factor = 1.0
-    friction: Factor = 1.0
-    wheel_radius: Factor = 1.0
+    prefix = "uncertainty"
 
-    def __post_init__(self) -> None:
-        for field in fields(self):
-            value = check_value(getattr(self, field.name), f"uncertainty.{field.name}")
-            low = value[0] if isinstance(value, tuple) else value
-            if field.name != "friction" and low <= 0.0:
-                raise ValueError(f"uncertainty.{field.name} must be > 0, got {value!r}")
-            object.__setattr__(self, field.name, value)
+    mass: Number = checked(1.0, _FACTOR)
+    yaw_inertia: Number = checked(1.0, _FACTOR)
+    wheel_inertia: Number = checked(1.0, _FACTOR)
+    friction: Number = checked(1.0, number_or_range())
+    wheel_radius: Number = checked(1.0, _FACTOR)
 
     @cached_property
     def exact(self) -> bool:
@@ -77,7 +72,7 @@ class ParameterUncertainty:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        return plain_data(self)
 
 
 def make_uncertainty(spec: Any) -> ParameterUncertainty:
@@ -85,8 +80,4 @@ def make_uncertainty(spec: Any) -> ParameterUncertainty:
 
     :raises ValueError: unknown field or invalid factor.
     """
-    if spec is None:
-        return ParameterUncertainty()
-    if isinstance(spec, ParameterUncertainty):
-        return spec
-    return ParameterUncertainty(**check_fields(ParameterUncertainty, spec, "uncertainty"))
+    return make_from(ParameterUncertainty, spec, "uncertainty")
