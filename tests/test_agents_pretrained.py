@@ -1,8 +1,6 @@
 from __future__ import annotations
 
-import fnmatch
 import json
-import tomllib
 from pathlib import Path
 
 import gymnasium as gym
@@ -78,16 +76,3 @@ def test_mecanum_eval_scores_the_shipped_agent(tmp_path: Path, shipped: Path) ->
     with (tmp_path / "episodes.csv").open() as file:
         rows = file.read().splitlines()
     assert len(rows) == 1 + 2 * 2
-
-
-@pytest.mark.parametrize("shipped", SHIPPED, ids=lambda path: path.stem)
-def test_the_shipped_agent_is_package_data(shipped: Path) -> None:
-    """The model, its description and the VecNormalize file it names are installed with ``agents``."""
-    project = tomllib.loads((shipped.parents[2] / "pyproject.toml").read_text())
-    patterns = project["tool"]["setuptools"]["package-data"]["agents"]
-    description = json.loads(shipped.with_suffix(".json").read_text())
-    files = [shipped, shipped.with_suffix(".json"), shipped.with_name(description["vecnormalize"])]
-    for path in files:
-        assert path.is_file(), path
-        relative = path.relative_to(shipped.parents[1]).as_posix()
-        assert any(fnmatch.fnmatch(relative, pattern) for pattern in patterns), relative

@@ -1,10 +1,13 @@
-"""The project's own rules: ruff is clean, public objects are documented, CI runs the README."""
+"""The project's own rules: public objects are documented, the packages keep their layers.
+
+The checks of the repository's state (ruff, the README against CI, the shipped configs) are
+``.ci/run``'s lint steps, not tests.
+"""
 
 import ast
 import importlib
 import inspect
 import pkgutil
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -79,26 +82,6 @@ def test_each_subpackage_imports_only_the_layers_below_it(layer: str) -> None:
             if parts[0] == "mecanum_gym":
                 assert len(parts) > 1 and parts[1] in allowed, f"{path.name} imports {module}"
             assert parts[0] not in {"baselines", "agents", "train"}, f"{path.name} imports {module}"
-
-
-def test_ruff_is_clean() -> None:
-    for args in (["check", "."], ["format", "--check", "."]):
-        result = subprocess.run(
-            [sys.executable, "-m", "ruff", *args], cwd=ROOT, capture_output=True, text=True
-        )
-        assert result.returncode == 0, result.stdout + result.stderr
-
-
-def readme_commands() -> list[str]:
-    text = (ROOT / "README.md").read_text()
-    return re.findall(r"```bash\n(.*?)\n```", text, flags=re.S)[:2]
-
-
-def test_ci_runs_the_readme_test_command() -> None:
-    main, tests = readme_commands()
-    assert "mecanum-paper" in main
-    assert "pytest" in tests
-    assert tests.strip() in (ROOT / ".ci" / "run").read_text()
 
 
 @pytest.mark.slow

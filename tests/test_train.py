@@ -40,37 +40,6 @@ def quick(name: str, timesteps: int = 300, **changes: Any) -> TrainConfig:
     return TrainConfig.from_dict(values)
 
 
-def test_every_shipped_config_loads() -> None:
-    for name in NAMES:
-        config = load_config(CONFIGS / f"{name}.yaml")
-        assert config.name == name
-        assert (config.residual is not None) == name.startswith("residual_")
-        assert config.zero_init == name.startswith("residual_")
-        assert config.env["scenario"] == ("randomized_s2r" if "_s2r" in name else "randomized")
-        assert config.evaluation.seed >= 20_000  # validation seeds, apart from the test seeds
-
-
-def test_the_s2r_config_observes_the_history_and_trains_on_the_millimetre_reward() -> None:
-    config = load_config(CONFIGS / "residual_ppo_s2r.yaml")
-    assert config.residual is not None and config.training_reward is not None
-    assert (config.residual.base, config.residual.scale, config.residual.history) == ("smc", 0.3, 4)
-    assert config.policy_spec().observation_shape == (15 + 4 + 4 * 11,)
-    assert config.training_reward.position_scale == 0.002
-
-
-def test_the_tuned_base_config_carries_the_options_of_the_tuned_file() -> None:
-    import json
-
-    config = load_config(CONFIGS / "residual_ppo_s2r_tuned.yaml")
-    tuned = json.loads((CONFIGS / "tuned" / "smc_randomized_s2r.json").read_text())
-    assert config.residual is not None and config.training_reward is not None
-    assert config.residual.base == tuned["controller"] == "smc"
-    assert config.residual.base_options == tuned["options"]
-    # the effort reference is the tuned controller's mean squared normalised torque (30 s, 4 wheels, 30 N m)
-    effort = tuned["tuned"]["control_energy"] / (30.0 * 4 * 30.0**2)
-    assert config.training_reward.effort_reference == pytest.approx(effort, rel=1e-2)
-
-
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
