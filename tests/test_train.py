@@ -11,7 +11,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents import load_policy
 from agents.algorithms import make_model
-from agents.policy import PolicySpec, ResidualSpec, make_env, make_training_envs
+from agents.policy import PolicySpec, make_env, make_training_envs
+from agents.residual import ResidualSpec
 from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.evaluation.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
 from train.train import LOGGED_METRICS, TrainConfig, evaluate_model, load_config, main, train

@@ -30,11 +30,9 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from baselines import CONTROLLERS
@@ -46,9 +44,23 @@ from mecanum_gym.evaluation.metrics import (
     inferred_disturbance_window,
     position_errors,
 )
-from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
+from train.cli import (
+    MissingExtra,
+    add_env_options,
+    env_arguments,
+    fail,
+    prepare_output,
+    require_extra,
+    scenario_spec,
+)
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, json_safe, markdown_table, write_episodes_csv, write_summary_json
+
+# matplotlib (the "plots" extra) is imported where the figures are drawn, so that mecanum-paper
+# without it says which extra to install.
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "PAPER_METRICS",
@@ -242,6 +254,8 @@ def plot_paper_figures(
     :param results: :func:`run_paper`'s results (with records), all of one scenario and length.
     :param settle_time: figures 4 and 5 scale their lower panel to the errors from this time on, s.
     """
+    from matplotlib.figure import Figure
+
     traces = {name: result.episode_records(0) for name, result in results.items()}
     first = next(iter(traces.values()))
     time, reference = first["time"], first["reference"]
@@ -376,6 +390,8 @@ def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") 
     :param path: the PNG file to write.
     :param metric: a metric of :data:`mecanum_gym.evaluation.metrics.METRICS`.
     """
+    from matplotlib.figure import Figure
+
     controllers = list(dict.fromkeys(policy for policy, _ in results))
     scenarios = list(dict.fromkeys(scenario for _, scenario in results))
     width = 0.8 / len(controllers)
@@ -432,8 +448,8 @@ def run_robustness(
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run ``mecanum-paper``; 0 on success, 2 on bad input (the message on stderr)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-paper``."""
     parser = argparse.ArgumentParser(
         prog="mecanum-paper",
         description="The paper's experiment with PID, SMC and NNASMC (figures 2-6, metrics), "
@@ -455,10 +471,17 @@ def main(argv: list[str] | None = None) -> int:
         "the scenarios (default: " + " ".join(ROBUSTNESS_SEEDS) + ")",
     )
     add_env_options(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``mecanum-paper``; 0 on success, 2 on bad input (the message on stderr)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     env_kwargs = env_arguments(args.control_period, args.duration)
     settings: dict[str, Any] = {"env_kwargs": env_kwargs, "settle_time": args.settle_time}
     try:
+        require_extra("plots", parser.prog)
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         names = args.scenario or (list(ROBUSTNESS_SEEDS) if args.robustness else ["paper"])
@@ -472,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
             robustness = run_robustness(seeds, env_kwargs, settle_time=args.settle_time)
         else:
             results = run_paper(env_kwargs, settle_time=args.settle_time, scenario=names[0])
-    except ValueError as error:
+    except (MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     if args.robustness:
         table = markdown_table(robustness)

@@ -6,8 +6,7 @@ episode into its plant row (layout ``P_*`` of :mod:`mecanum_gym.physics.layout`)
 :func:`encode_body` adds the body models' entries and :func:`encode_contact` the floor's
 (:mod:`mecanum_gym.scenario.traction`). The kernel never sees a
 :class:`~mecanum_gym.scenario.robot.RobotParams`. The decay rates below bound the step the
-integrator can take. The equations are in the env's docstring and the README's section on
-real-robot effects.
+integrator can take. The equations are on the docs' page "Real-robot effects".
 """
 
 from __future__ import annotations
