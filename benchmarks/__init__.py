@@ -1,1 +1,1 @@
-"""Speed benchmarks of MecanumTrack; ``python -m benchmarks.run_all`` prints every figure."""
+"""Speed benchmarks of MecanumTrack; ``mecanum-benchmarks`` prints every figure."""

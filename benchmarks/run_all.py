@@ -2,9 +2,9 @@
 
 Usage::
 
-    python -m benchmarks.run_all            # the full set (5 minutes on 2 cores, and residual trainings)
-    python -m benchmarks.run_all --quick    # fewer sizes and repetitions (a minute or two)
-    python -m benchmarks.run_all --only vector memory
+    mecanum-benchmarks            # the full set (5 minutes on 2 cores, and residual trainings)
+    mecanum-benchmarks --quick    # fewer sizes and repetitions (a minute or two)
+    mecanum-benchmarks --only vector memory
 
 from the repository's root.
 
@@ -39,6 +39,7 @@ from benchmarks import (
 )
 from benchmarks.timing import Report
 from mecanum_gym.physics.jit import host_cpu
+from train.cli import summary
 
 
 @dataclass(frozen=True)
@@ -141,63 +142,70 @@ def header() -> None:
     print(f"  load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
 
 
-def main(argv: list[str] | None = None) -> None:
-    sections: dict[str, Callable[[Report, Settings], None]] = {
-        "single": lambda r, s: env_throughput.single_env_vs_cartpole(r, s.repeats, s.seconds),
-        "vector": lambda r, s: env_throughput.vector_env(
-            r, s.native_sizes, s.sync_sizes, s.repeats, s.seconds
-        ),
-        "effects": lambda r, s: env_throughput.effects_vs_rigid(r, 16384, s.repeats, s.seconds),
-        "traction": lambda r, s: traction.traction(r, 16384, s.repeats, s.seconds),
-        "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
-        "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
-        "memory": lambda r, s: memory.memory(r, s.memory_sizes),
-        "evaluation": lambda r, s: evaluation_speed.evaluation(
-            r, num_seeds=100, repeats=s.eval_repeats, fresh_repeats=s.eval_fresh_repeats
-        ),
-        "sb3": lambda r, s: sb3_throughput.sb3_throughput(
-            r, n_steps=s.ppo_n_steps, rollouts=s.ppo_rollouts, rounds=s.ppo_rounds
-        ),
-        "controllers": lambda r, s: controller_calls.controller_calls(r, s.repeats, s.seconds),
-        "residual": lambda r, s: residual_throughput.residual_rollout(
-            r, s.residual_envs, s.repeats, s.seconds
-        ),
-        "residual_training": lambda r, s: residual_throughput.residual_ppo_and_sac(
-            r,
-            num_envs=s.residual_envs,
-            ppo_timesteps=s.residual_ppo_timesteps,
-            sac_timesteps=s.residual_sac_timesteps,
-            quick=s is QUICK,
-        ),
-    }
-    titles = {
-        "single": "Single env (gym.make), fixed action, reset on done",
-        "vector": "Vector envs, pre-drawn random actions",
-        "effects": "Real-robot effects (randomized_s2r) against the rigid plant (randomized)",
-        "traction": "Slip model: its midpoint steps against their count, slippery against paper",
-        "numba": "Numba's part: the same loops without the JIT",
-        "startup": "Start-up",
-        "memory": "Memory (peak RSS, one process per N)",
-        "evaluation": "Batched evaluation",
-        "sb3": "SB3 PPO throughput (torch threads = 1)",
-        "controllers": "Scripted controllers: one predict call",
-        "residual": "Residual rollouts: random residuals on NNASMC",
-        "residual_training": "Residual PPO and SAC end to end (mecanum-train's train(), torch threads = 1)",
-    }
+#: Each section: what it runs with the settings of the run.
+SECTIONS: dict[str, Callable[[Report, Settings], None]] = {
+    "single": lambda r, s: env_throughput.single_env_vs_cartpole(r, s.repeats, s.seconds),
+    "vector": lambda r, s: env_throughput.vector_env(r, s.native_sizes, s.sync_sizes, s.repeats, s.seconds),
+    "effects": lambda r, s: env_throughput.effects_vs_rigid(r, 16384, s.repeats, s.seconds),
+    "traction": lambda r, s: traction.traction(r, 16384, s.repeats, s.seconds),
+    "numba": lambda r, s: env_throughput.without_jit(r, s.repeats, s.seconds),
+    "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
+    "memory": lambda r, s: memory.memory(r, s.memory_sizes),
+    "evaluation": lambda r, s: evaluation_speed.evaluation(
+        r, num_seeds=100, repeats=s.eval_repeats, fresh_repeats=s.eval_fresh_repeats
+    ),
+    "sb3": lambda r, s: sb3_throughput.sb3_throughput(
+        r, n_steps=s.ppo_n_steps, rollouts=s.ppo_rollouts, rounds=s.ppo_rounds
+    ),
+    "controllers": lambda r, s: controller_calls.controller_calls(r, s.repeats, s.seconds),
+    "residual": lambda r, s: residual_throughput.residual_rollout(r, s.residual_envs, s.repeats, s.seconds),
+    "residual_training": lambda r, s: residual_throughput.residual_ppo_and_sac(
+        r,
+        num_envs=s.residual_envs,
+        ppo_timesteps=s.residual_ppo_timesteps,
+        sac_timesteps=s.residual_sac_timesteps,
+        quick=s is QUICK,
+    ),
+}
+#: The title of each section.
+TITLES = {
+    "single": "Single env (gym.make), fixed action, reset on done",
+    "vector": "Vector envs, pre-drawn random actions",
+    "effects": "Real-robot effects (randomized_s2r) against the rigid plant (randomized)",
+    "traction": "Slip model: its midpoint steps against their count, slippery against paper",
+    "numba": "Numba's part: the same loops without the JIT",
+    "startup": "Start-up",
+    "memory": "Memory (peak RSS, one process per N)",
+    "evaluation": "Batched evaluation",
+    "sb3": "SB3 PPO throughput (torch threads = 1)",
+    "controllers": "Scripted controllers: one predict call",
+    "residual": "Residual rollouts: random residuals on NNASMC",
+    "residual_training": "Residual PPO and SAC end to end (mecanum-train's train(), torch threads = 1)",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-benchmarks``."""
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="mecanum-benchmarks",
+        description=summary(__doc__),
     )
     parser.add_argument("--quick", action="store_true", help="fewer sizes and repetitions")
     parser.add_argument(
-        "--only", nargs="+", choices=list(sections), default=list(sections), help="sections to run"
+        "--only", nargs="+", choices=list(SECTIONS), default=list(SECTIONS), help="sections to run"
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the sections of the command line and print their figures and targets."""
+    args = build_parser().parse_args(argv)
     settings = QUICK if args.quick else FULL
     header()
     report = Report(machine=host_cpu())
     for name in args.only:
-        with report.section(titles[name]):
-            sections[name](report, settings)
+        with report.section(TITLES[name]):
+            SECTIONS[name](report, settings)
     measured = {target for target, _, _ in report.checks}
     report.summary([target for target in TARGETS if target not in measured])
     print(f"\n  load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -1,6 +1,6 @@
 """The slip model: its integrator's accuracy and cost against its step count, and the vector env's speed.
 
-``python -m benchmarks.traction [--quick]`` prints both; ``python -m benchmarks.run_all --only
+``mecanum-benchmarks-traction [--quick]`` prints both; ``mecanum-benchmarks --only
 traction`` runs the same as a section.
 
 Accuracy, against the same equations with :data:`REFERENCE_SUBSTEPS` steps per control period
@@ -32,6 +32,7 @@ from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
 from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.physics import layout
 from mecanum_gym.scenario.presets import make_scenario
+from train.cli import summary
 
 SUBSTEPS = (1, 2, 3, 4, 8, 16)
 REFERENCE_SUBSTEPS = 1024
@@ -100,12 +101,19 @@ def traction(report: Report, num_envs: int, repeats: int, seconds: float) -> Non
     traction_vs_rigid(report, num_envs, repeats, seconds)
 
 
-def main(argv: list[str] | None = None) -> None:
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-benchmarks-traction``."""
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="mecanum-benchmarks-traction",
+        description=summary(__doc__),
     )
     parser.add_argument("--quick", action="store_true", help="N = 1024 and fewer repetitions")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run both sections and print their figures."""
+    args = build_parser().parse_args(argv)
     report = Report()
     with report.section("Slip model: its midpoint steps and the vector env"):
         if args.quick:

@@ -29,9 +29,11 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("mecanum-tune", "train.tune"),
     ("mecanum-sweep", "train.sweep"),
     ("mecanum-pareto", "train.pareto"),
-    ("python -m train.curves", "train.curves"),
-    ("python -m train.tuning_report", "train.tuning_report"),
-    ("python -m train.slip", "train.slip"),
+    ("mecanum-curves", "train.curves"),
+    ("mecanum-tuning-report", "train.tuning_report"),
+    ("mecanum-slip", "train.slip"),
+    ("mecanum-benchmarks", "benchmarks.run_all"),
+    ("mecanum-benchmarks-traction", "benchmarks.traction"),
 )
 
 #: The figures of ``benchmarks/results`` that the results pages show, served beside the pages.

@@ -280,3 +280,18 @@ def test_time_aware_observation_counts_to_the_registered_length() -> None:
         warnings.simplefilter("error")
         warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")
         check_env(gym.wrappers.TimeAwareObservation(gym.make(mecanum_gym.ENV_ID)), skip_render_check=True)
+
+
+def test_the_layout_names_each_observation_entry_where_the_table_has_it() -> None:
+    from mecanum_gym.envs.observation import OBSERVATION_NAMES
+    from mecanum_gym.physics import layout
+
+    assert len(OBSERVATION_NAMES) == layout.OBS_SIZE
+    named = {
+        "err_x": layout.OBS_ERR_X, "err_y": layout.OBS_ERR_Y, "err_phi": layout.OBS_ERR_PHI,
+        "cos_phi": layout.OBS_COS_PHI, "sin_phi": layout.OBS_SIN_PHI, "ref_vx": layout.OBS_REF_VELOCITY,
+        "ref_ax": layout.OBS_REF_ACCELERATION, "wheel_1": layout.OBS_WHEEL_SPEED,
+    }  # fmt: skip
+    assert {name: OBSERVATION_NAMES.index(name) for name in named} == named
+    assert OBSERVATION_NAMES[layout.OBS_WHEEL_SPEED + layout.NUM_WHEELS - 1] == "wheel_4"
+    assert layout.FLOAT32_MAX == float(np.finfo(np.float32).max)

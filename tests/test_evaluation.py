@@ -19,8 +19,8 @@ from mecanum_gym.envs.observation import decode
 from mecanum_gym.evaluation.episodes import check_seeds, evaluate
 from mecanum_gym.evaluation.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
 from mecanum_gym.scenario.robot import inverse_kinematics_matrix
+from train.cli import parse_seeds
 from train.evaluate import main as evaluate_main
-from train.evaluate import parse_seeds
 
 
 class IntegratingWheelLoop:

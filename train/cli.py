@@ -19,6 +19,7 @@ from typing import Any
 
 from gymnasium.error import DependencyNotInstalled
 
+from mecanum_gym.evaluation.episodes import check_seeds
 from mecanum_gym.evaluation.metrics import DEFAULT_SETTLE_TIME
 from mecanum_gym.scenario.presets import PRESETS, make_scenario
 
@@ -31,6 +32,7 @@ __all__ = [
     "env_arguments",
     "fail",
     "load_scenario_file",
+    "parse_seeds",
     "plain_text",
     "prepare_output",
     "require_extra",
@@ -114,6 +116,27 @@ def check_run_name(value: Any, where: str) -> str:
     if not isinstance(value, str) or not re.fullmatch(r"[\w.-]+", value):
         raise ValueError(f"{where} must be letters, digits, '_', '-' or '.', got {value!r}")
     return value
+
+
+_SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
+
+
+def parse_seeds(specs: Sequence[str]) -> list[int]:
+    """Seeds from ``"0-99"`` (inclusive range), ``"7"``, or comma-separated mixes (``"0-4,10"``).
+
+    :raises ValueError: a malformed token, an empty or reversed range, or a duplicate seed.
+    """
+    seeds: list[int] = []
+    for token in (t for spec in specs for t in spec.split(",")):
+        match = _SEED_TOKEN.match(token.strip())
+        if match is None:
+            raise ValueError(f"seeds are whole numbers >= 0 or ranges like 0-99, got {token!r}")
+        first = int(match.group(1))
+        last = int(match.group(2)) if match.group(2) is not None else first
+        if last < first:
+            raise ValueError(f"seed range {token!r} is reversed")
+        seeds.extend(range(first, last + 1))
+    return list(check_seeds(seeds))
 
 
 def fail(prog: str, error: BaseException | str) -> int:

@@ -2,7 +2,7 @@ r"""Learning curves from the periodic evaluations of ``mecanum-train`` runs, as 
 
 ::
 
-    python -m train.curves runs/residual_sac_s0 runs/residual_sac_s1 runs/sac_s0 ... \
+    mecanum-curves runs/residual_sac_s0 runs/residual_sac_s1 runs/sac_s0 ... \
         --out results/learning_curves.png
 
 Runs whose directory names differ only by the ``_s<seed>`` suffix form one group, drawn as the
@@ -95,8 +95,8 @@ def plot_learning_curves(runs: Sequence[str | Path], out: str | Path) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The parser of ``python -m train.curves``."""
-    parser = argparse.ArgumentParser(prog="python -m train.curves", description=summary(__doc__))
+    """The parser of ``mecanum-curves``."""
+    parser = argparse.ArgumentParser(prog="mecanum-curves", description=summary(__doc__))
     parser.add_argument("runs", nargs="+", help="run directories of mecanum-train")
     parser.add_argument("--out", default="results/learning_curves.png", help="PNG file to write")
     return parser

@@ -27,13 +27,10 @@ model zip or a VecNormalize pickle runs code from it: evaluate only files you tr
 from __future__ import annotations
 
 import argparse
-import re
 import textwrap
-from collections.abc import Sequence
 from pathlib import Path
 
 from mecanum_gym.envs.arguments import split_kwargs
-from mecanum_gym.evaluation.episodes import check_seeds
 from mecanum_gym.physics.jit import host_cpu
 from mecanum_gym.scenario.presets import PRESETS
 from train.cli import (
@@ -41,6 +38,7 @@ from train.cli import (
     add_env_options,
     env_arguments,
     fail,
+    parse_seeds,
     prepare_output,
     require_extra,
     scenario_spec,
@@ -48,28 +46,7 @@ from train.cli import (
 from train.policies import LEARNED_ROWS_NOTE, evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
-__all__ = ["main", "parse_seeds", "policy_help"]
-
-
-_SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
-
-
-def parse_seeds(specs: Sequence[str]) -> list[int]:
-    """Seeds from ``"0-99"`` (inclusive range), ``"7"``, or comma-separated mixes (``"0-4,10"``).
-
-    :raises ValueError: a malformed token, an empty or reversed range, or a duplicate seed.
-    """
-    seeds: list[int] = []
-    for token in (t for spec in specs for t in spec.split(",")):
-        match = _SEED_TOKEN.match(token.strip())
-        if match is None:
-            raise ValueError(f"seeds are whole numbers >= 0 or ranges like 0-99, got {token!r}")
-        first = int(match.group(1))
-        last = int(match.group(2)) if match.group(2) is not None else first
-        if last < first:
-            raise ValueError(f"seed range {token!r} is reversed")
-        seeds.extend(range(first, last + 1))
-    return list(check_seeds(seeds))
+__all__ = ["build_parser", "main", "policy_help"]
 
 
 def policy_help() -> str:

@@ -22,8 +22,7 @@ from functools import partial
 from pathlib import Path
 
 from mecanum_gym.scenario.presets import PRESETS
-from train.cli import MissingExtra, fail, require_extra
-from train.evaluate import parse_seeds
+from train.cli import MissingExtra, fail, parse_seeds, require_extra
 from train.policies import NamedPolicy, evaluate_all, resolve_policy, scripted_policy
 
 __all__ = ["DEFAULT_OUTER_KP", "DEFAULT_POLICIES", "front_policies", "main", "plot_scenario"]

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m train.slip --out runs/slip
+    mecanum-slip --out runs/slip
 
 writes ``rigid_models.png`` (the ``paper`` and ``newton_euler`` robots under the same held
 command, 1.5 N m forward plus 1.5 N m turning on each wheel for 2 s from rest) and
@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 import baselines
 from mecanum_gym.envs.env import MecanumTrackEnv
 from mecanum_gym.scenario.robot import inverse_kinematics_matrix
+from train.cli import summary
 
 #: The drive-and-turn wheel torques, N m: 1.5 forward plus 1.5 turning on each wheel.
 DRIVE_AND_TURN = np.array([3.0, 0.0, 0.0, 3.0])
@@ -68,9 +69,10 @@ def slipping_start(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The parser of ``python -m train.slip``."""
+    """The parser of ``mecanum-slip``."""
     parser = argparse.ArgumentParser(
-        prog="python -m train.slip", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="mecanum-slip",
+        description=summary(__doc__),
     )
     parser.add_argument("--out", default="runs/slip", help="output directory")
     return parser

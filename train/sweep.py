@@ -51,7 +51,7 @@ from mecanum_gym.specs import (
     one_of,
     text,
 )
-from train.cli import EXTRA_MODULES, MissingExtra, check_run_name, fail, require_extra, summary
+from train.cli import EXTRA_MODULES, MissingExtra, check_run_name, fail, parse_seeds, require_extra, summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.sweep_results import RunComparison, compare_runs, markdown_comparisons, write_comparisons
 from train.train import TrainConfig, train
@@ -80,8 +80,6 @@ def _presets(value: Any, where: str) -> list[str]:
 
 def _test_seeds(value: Any, where: str) -> list[int]:
     """Seeds as ``"10000-10099"`` or a list."""
-    from train.evaluate import parse_seeds
-
     if isinstance(value, (list, tuple)):
         return parse_seeds([",".join(str(seed) for seed in value)])
     return parse_seeds([str(value)])

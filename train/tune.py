@@ -46,7 +46,7 @@ from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 from mecanum_gym.evaluation.episodes import evaluate
 from mecanum_gym.scenario.presets import PRESETS
 from mecanum_gym.specs import check_int
-from train.cli import MissingExtra, fail, require_extra, summary
+from train.cli import MissingExtra, fail, parse_seeds, require_extra, summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
@@ -416,8 +416,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-tune``; 0 on success, 2 on bad input (the message on stderr)."""
-    from train.evaluate import parse_seeds
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -2,7 +2,7 @@ r"""The tuned controllers against their defaults on held-out test seeds, and the
 
 ::
 
-    python -m train.tuning_report --scenario paper randomized --seeds 10000-10099 [--out results/tuned]
+    mecanum-tuning-report --scenario paper randomized --seeds 10000-10099 [--out results/tuned]
 
 For every scenario and controller, runs the default options and the tuned ones
 (``train/configs/tuned/<controller>_<scenario>.yaml``) on the same seeds with
@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from mecanum_gym.scenario.presets import PRESETS
-from train.evaluate import parse_seeds
+from train.cli import parse_seeds, summary
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, write_episodes_csv, write_summary_json
 from train.tuned import best_of_family
@@ -62,8 +62,8 @@ def report_table(results: Results, scenarios: list[str], controllers: list[str])
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The parser of ``python -m train.tuning_report``."""
-    parser = argparse.ArgumentParser(prog="python -m train.tuning_report", description=__doc__.split("\n")[0])
+    """The parser of ``mecanum-tuning-report``."""
+    parser = argparse.ArgumentParser(prog="mecanum-tuning-report", description=summary(__doc__))
     parser.add_argument("--scenario", nargs="+", required=True, help="scenario presets")
     parser.add_argument(
         "--seeds", nargs="+", default=["10000-10099"], help="test seeds (default 10000-10099)"

@@ -105,7 +105,7 @@ class SimulationConfig(Checked):
         midpoint rule (second order, :mod:`mecanum_gym.physics.traction`); unused by the rigid models.
         The default, 4 (2.5 ms steps at the default period), keeps SMC and NNASMC on ``slippery``
         in the slip limit cycle they settle in with 64 (the docs' page "Physics" has the
-        figures); ``python -m benchmarks.traction`` measures the accuracy and cost of each count.
+        figures); ``mecanum-benchmarks-traction`` measures the accuracy and cost of each count.
     """
 
     control_period: float = checked(0.01, _POSITIVE)
