@@ -294,4 +294,4 @@ def test_the_layout_names_each_observation_entry_where_the_table_has_it() -> Non
     }  # fmt: skip
     assert {name: OBSERVATION_NAMES.index(name) for name in named} == named
     assert OBSERVATION_NAMES[layout.OBS_WHEEL_SPEED + layout.NUM_WHEELS - 1] == "wheel_4"
-    assert layout.FLOAT32_MAX == float(np.finfo(np.float32).max)
+    assert float(np.finfo(np.float32).max) == layout.FLOAT32_MAX
