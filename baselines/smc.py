@@ -87,7 +87,7 @@ class SMCPolicy(ScriptedPolicy):
         self.surface = np.asarray(self.options["Lambda"])
         self.sgn = switching_function(self.options["switching"], self.options["boundary_layer"])
         self.memory.declare("wheel_angle_error", (4,))
-        self.memory.declare("sliding_variable", (4,))
+        self.memory.declare("sliding_variable", (NUM_WHEELS,))
 
     @property
     def sliding_variable(self) -> NDArray[np.float64]:

@@ -103,20 +103,17 @@ def traction(report: Report, num_envs: int, repeats: int, seconds: float) -> Non
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``mecanum-benchmarks-traction``."""
-    parser = argparse.ArgumentParser(
-        prog="mecanum-benchmarks-traction",
-        description=summary(__doc__),
-    )
+    parser = argparse.ArgumentParser(prog="mecanum-benchmarks-traction", description=summary(__doc__))
     parser.add_argument("--quick", action="store_true", help="N = 1024 and fewer repetitions")
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     """Run both sections and print their figures."""
-    args = build_parser().parse_args(argv)
+    quick = build_parser().parse_args(argv).quick
     report = Report()
     with report.section("Slip model: its midpoint steps and the vector env"):
-        if args.quick:
+        if quick:
             traction(report, 1024, 3, 0.1)
         else:
             traction(report, 16384, 5, 0.3)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -110,6 +111,23 @@ def step_side_by_side(
             if done:
                 counts["truncated" if info["TimeLimit.truncated"] else "terminated"] += 1
     return counts
+
+
+def lean_and_full_steps(
+    lean: Any, full: Any, steps: int = 40, seed: int = 1
+) -> Iterator[tuple[int, tuple[Any, ...], tuple[Any, ...]]]:
+    """Step two reset SB3 VecEnvs, one without the physical ``info`` entries, with the same random actions.
+
+    Checks that the observations, rewards and dones are the same, bit for bit, and yields ``(step,
+    lean outputs, full outputs)`` for the caller to compare the infos.
+    """
+    rng = np.random.default_rng(seed)
+    for t in range(steps):
+        actions = rng.uniform(-1.0, 1.0, size=(lean.num_envs, *lean.action_space.shape))
+        lean_out, full_out = lean.step(actions), full.step(actions)
+        for k, what in enumerate(("observations", "rewards", "dones")):
+            assert_bitwise_equal(lean_out[k], full_out[k], f"step {t} {what}")
+        yield t, lean_out, full_out
 
 
 def compare_vec_envs(ours: Any, theirs: Any, bound: float, steps: int = 45, seed: int = 11) -> Counter[str]:

@@ -13,6 +13,7 @@ from conftest import (
     assert_bitwise_equal,
     assert_infos_equal,
     compare_vec_envs,
+    lean_and_full_steps,
     step_side_by_side,
 )
 from stable_baselines3 import PPO
@@ -84,12 +85,7 @@ def test_without_physical_info_keeps_sb3_entries_and_outputs() -> None:
     assert_bitwise_equal(lean.reset(), full.reset(), "reset observations")
     assert lean.reset_infos == [{} for _ in range(NUM_ENVS)]
     sb3_keys = {"TimeLimit.truncated", "terminal_observation", "termination_reason"}
-    rng = np.random.default_rng(1)
-    for t in range(40):
-        actions = rng.uniform(-1.0, 1.0, size=(NUM_ENVS, 4))
-        lean_out, full_out = lean.step(actions), full.step(actions)
-        for k, what in enumerate(("observations", "rewards", "dones")):
-            assert_bitwise_equal(lean_out[k], full_out[k], f"step {t} {what}")
+    for t, lean_out, full_out in lean_and_full_steps(lean, full):
         expected = [{k: v for k, v in info.items() if k in sb3_keys} for info in full_out[3]]
         assert_infos_equal(lean_out[3], expected, f"step {t} infos")
 

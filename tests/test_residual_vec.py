@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from conftest import EPISODE_END_CASES, assert_bitwise_equal, compare_vec_envs
+from conftest import EPISODE_END_CASES, assert_bitwise_equal, compare_vec_envs, lean_and_full_steps
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize, unwrap_vec_wrapper
 
@@ -93,12 +93,7 @@ def test_without_physical_info_gives_the_same_transitions() -> None:
     full = residual_vec_env(NUM_ENVS, kwargs, ResidualSpec(observe_base=True), seed=5)
     lean = residual_vec_env(NUM_ENVS, kwargs, ResidualSpec(observe_base=True), seed=5, physical_info=False)
     assert_bitwise_equal(lean.reset(), full.reset(), "reset observations")
-    rng = np.random.default_rng(1)
-    for t in range(40):
-        residuals = rng.uniform(-1.0, 1.0, size=(NUM_ENVS, 4))
-        lean_out, full_out = lean.step(residuals), full.step(residuals)
-        for k, what in enumerate(("observations", "rewards", "dones")):
-            assert_bitwise_equal(lean_out[k], full_out[k], f"step {t} {what}")
+    for _, lean_out, full_out in lean_and_full_steps(lean, full):
         for mine, ref in zip(lean_out[3], full_out[3], strict=True):
             assert "saturated" not in mine
             if "terminal_observation" in ref:

@@ -35,6 +35,7 @@ __all__ = [
     "parse_seeds",
     "plain_text",
     "prepare_output",
+    "read_yaml",
     "require_extra",
     "scenario_spec",
     "summary",
@@ -164,6 +165,24 @@ def prepare_output(out: str | Path, option: str = "--out") -> Path:
     return out
 
 
+def read_yaml(path: Path, what: str) -> Any:
+    """The data of the YAML file ``path``, read with ``yaml.safe_load``.
+
+    :param what: what the file is, for the messages ("scenario file", "options file").
+    :raises ValueError: no such file, or YAML that does not parse.
+    :raises MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
+    """
+    if not path.is_file():
+        raise ValueError(f"no such {what}: {path}")
+    require_extra("rl", f"reading {path}", ["yaml"])
+    import yaml
+
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path} is not valid YAML: {error}") from error
+
+
 def load_scenario_file(path: str | Path) -> dict[str, Any]:
     """The scenario of a YAML file, read with ``yaml.safe_load`` and validated as keyword arguments are.
 
@@ -175,15 +194,7 @@ def load_scenario_file(path: str | Path) -> dict[str, Any]:
     :raises MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"no such scenario file: {path}")
-    require_extra("rl", f"reading {path}", ["yaml"])
-    import yaml
-
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path} is not valid YAML: {error}") from error
+    values = read_yaml(path, "scenario file")
     if not isinstance(values, dict):
         raise ValueError(f"{path} must hold a mapping of scenario fields, got {values!r}")
     try:

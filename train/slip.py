@@ -70,19 +70,14 @@ def slipping_start(
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``mecanum-slip``."""
-    parser = argparse.ArgumentParser(
-        prog="mecanum-slip",
-        description=summary(__doc__),
-    )
+    parser = argparse.ArgumentParser(prog="mecanum-slip", description=summary(__doc__))
     parser.add_argument("--out", default="runs/slip", help="output directory")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Write the two figures into ``--out``."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    out = Path(args.out)
+    out = Path(build_parser().parse_args(argv).out)
     out.mkdir(parents=True, exist_ok=True)
 
     fig, ax = plt.subplots(figsize=(5.5, 5))

@@ -32,7 +32,7 @@ from typing import Any
 from mecanum_gym.envs.interface import ControlInterface
 from mecanum_gym.evaluation.episodes import Policy, PolicyFactory
 from mecanum_gym.specs import check_fields
-from train.cli import require_extra
+from train.cli import read_yaml, require_extra
 
 __all__ = [
     "TUNED_DIR",
@@ -120,15 +120,7 @@ def read_options(path: str | Path) -> dict[str, Any]:
     :raises train.cli.MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"no such options file: {path}")
-    require_extra("rl", f"reading {path}", ["yaml"])
-    import yaml
-
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path} is not valid YAML: {error}") from error
+    values = read_yaml(path, "options file")
     if values is None:
         return {}
     if not isinstance(values, Mapping) or not all(isinstance(key, str) for key in values):

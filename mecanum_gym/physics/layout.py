@@ -139,22 +139,12 @@ MEASUREMENT_SIZE = 7
 
 # Trajectory rows: [kind, heading0, heading_rate, p0, p1, ...].
 TRAJ_COLS = 24
-TRAJ_CIRCLE = 0
-TRAJ_FIGURE_EIGHT = 1
-TRAJ_SQUARE = 2
-TRAJ_LINE = 3
-TRAJ_RANDOM = 4
-TRAJ_KINDS = (TRAJ_CIRCLE, TRAJ_FIGURE_EIGHT, TRAJ_SQUARE, TRAJ_LINE, TRAJ_RANDOM)
+TRAJ_KINDS = TRAJ_CIRCLE, TRAJ_FIGURE_EIGHT, TRAJ_SQUARE, TRAJ_LINE, TRAJ_RANDOM = (0, 1, 2, 3, 4)
 RANDOM_HARMONICS = 3
 
 # Disturbance rows: [kind, amplitude, frequency, phase, t_start, t_end, mask1..mask4].
 DIST_COLS = 10
-DIST_NONE = 0
-DIST_SINE = 1
-DIST_RECT = 2
-DIST_SQUARE_WAVE = 3
-DIST_WHITE_NOISE = 4
-DIST_KINDS = (DIST_NONE, DIST_SINE, DIST_RECT, DIST_SQUARE_WAVE, DIST_WHITE_NOISE)
+DIST_KINDS = DIST_NONE, DIST_SINE, DIST_RECT, DIST_SQUARE_WAVE, DIST_WHITE_NOISE = (0, 1, 2, 3, 4)
 
 # The float64 config vector shared by all rows.
 CFG_DT = 0
@@ -171,17 +161,11 @@ CFG_NOISE_WHEEL = 10
 CFG_SLIP_SUBSTEPS = 11
 CFG_SIZE = 12
 
-# The observation of one robot.
-OBS_POSE_ERROR = 0
-OBS_ERR_X = 0
-OBS_ERR_Y = 1
-OBS_ERR_PHI = 2
-OBS_COS_PHI = 3
-OBS_SIN_PHI = 4
-OBS_REF_VELOCITY = 5
-OBS_REF_ACCELERATION = 8
-OBS_WHEEL_SPEED = 11
-OBS_SIZE = 15
+# The observation of one robot: the pose error's three entries, the measured heading's cosine and
+# sine, then the reference velocity (3) and acceleration (3) and the wheel speeds (4).
+OBS_POSE_ERROR = OBS_ERR_X = 0
+OBS_ERR_Y, OBS_ERR_PHI, OBS_COS_PHI, OBS_SIN_PHI = 1, 2, 3, 4
+OBS_REF_VELOCITY, OBS_REF_ACCELERATION, OBS_WHEEL_SPEED, OBS_SIZE = 5, 8, 11, 15
 #: What the measured wheel speeds are multiplied by in the observation: 20 rad/s (1.8 m/s of
 #: rolling) becomes 1.0, so that every entry is of order one for a learning agent.
 WHEEL_SPEED_SCALE = 0.05

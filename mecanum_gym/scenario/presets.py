@@ -75,6 +75,19 @@ _RANDOM_PAPER_SINE = {
     "end": 16.0,
 }
 
+
+def _path(trajectory: str, what: str) -> Scenario:
+    """``paper``'s robot on another path from a drawn start, with the paper's sine of a drawn amplitude."""
+    return _paper(
+        name=trajectory,
+        trajectory=make_trajectory(trajectory),
+        disturbances=make_disturbances([_RANDOM_PAPER_SINE]),
+        initial_offset=(0.0, 0.0, 0.0),
+        initial_offset_range=_START_SPREAD,
+        description=f"{what}, paper disturbance of amplitude 1-3 N m",
+    )
+
+
 PRESETS: dict[str, Scenario] = {
     "paper": _paper(),
     "nominal": _paper(
@@ -123,22 +136,8 @@ PRESETS: dict[str, Scenario] = {
         initial_offset_range=_START_SPREAD,
         description="paper with 3-7x the nominal wheel friction",
     ),
-    "figure_eight": _paper(
-        name="figure_eight",
-        trajectory=make_trajectory("figure_eight"),
-        disturbances=make_disturbances([_RANDOM_PAPER_SINE]),
-        initial_offset=(0.0, 0.0, 0.0),
-        initial_offset_range=_START_SPREAD,
-        description="figure-eight path, paper disturbance of amplitude 1-3 N m",
-    ),
-    "square": _paper(
-        name="square",
-        trajectory=make_trajectory("square"),
-        disturbances=make_disturbances([_RANDOM_PAPER_SINE]),
-        initial_offset=(0.0, 0.0, 0.0),
-        initial_offset_range=_START_SPREAD,
-        description="square path with sharp corners, paper disturbance of amplitude 1-3 N m",
-    ),
+    "figure_eight": _path("figure_eight", "figure-eight path"),
+    "square": _path("square", "square path with sharp corners"),
     "slippery": _paper(
         name="slippery",
         traction=Traction(friction_coefficient=(0.3, 0.5)),
