@@ -13,7 +13,7 @@ reaching law ``sdot = -lambda1 s - lambda2 sgn(s)`` (15) gives eq. (17):
 
     u = M0 (lambda1 s + lambda2 sgn(s) + Lambda (qdot_d - qdot) + qddot_d + H0 qdot).
 
-``M0`` is the energy-consistent inertia matrix of :func:`mecanum_gym.robot.inertia_matrix` and
+``M0`` is the energy-consistent inertia matrix of :func:`mecanum_gym.scenario.robot.inertia_matrix` and
 ``D0 = D I`` the nominal viscous friction. The gains are the paper's, on all four wheels:
 ``lambda1 = 15``, ``lambda2 = 10``, ``Lambda = 10`` (each a number or four numbers). ``sgn`` is
 the unit vector ``s / ||s||`` of eq. (16) by default (see :mod:`baselines.switching`).
@@ -32,22 +32,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import apply_matrix
-from baselines.options import Option, choice, gain, number
+from baselines.options import Option, gain
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from baselines.switching import SWITCHING_FUNCTIONS, switching_function
-from mecanum_gym.observation import DecodedObservation
-from mecanum_gym.robot import inertia_matrix
+from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
+from mecanum_gym.scenario.robot import inertia_matrix
+from mecanum_gym.specs import one_of, real
 
 __all__ = ["SLIDING_MODE_OPTIONS", "SMCPolicy"]
 
 #: Options of the sliding-mode law, shared with the NNASMC.
 SLIDING_MODE_OPTIONS: dict[str, Option] = {
-    "lambda1": Option(15.0, gain(4)),
-    "lambda2": Option(10.0, gain(4, positive=False)),
-    "Lambda": Option(10.0, gain(4)),
-    "switching": Option("unit", choice(*SWITCHING_FUNCTIONS)),
-    "boundary_layer": Option(0.1, number()),
+    "lambda1": Option(15.0, gain(NUM_WHEELS)),
+    "lambda2": Option(10.0, gain(NUM_WHEELS, positive=False)),
+    "Lambda": Option(10.0, gain(NUM_WHEELS)),
+    "switching": Option("unit", one_of(*SWITCHING_FUNCTIONS)),
+    "boundary_layer": Option(0.1, real(above=0.0)),
 }
 
 
@@ -85,7 +87,7 @@ class SMCPolicy(ScriptedPolicy):
         self.surface = np.asarray(self.options["Lambda"])
         self.sgn = switching_function(self.options["switching"], self.options["boundary_layer"])
         self.memory.declare("wheel_angle_error", (4,))
-        self.memory.declare("sliding_variable", (4,))
+        self.memory.declare("sliding_variable", (NUM_WHEELS,))
 
     @property
     def sliding_variable(self) -> NDArray[np.float64]:

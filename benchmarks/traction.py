@@ -1,6 +1,6 @@
 """The slip model: its integrator's accuracy and cost against its step count, and the vector env's speed.
 
-``python -m benchmarks.traction [--quick]`` prints both; ``python -m benchmarks.run_all --only
+``mecanum-benchmarks-traction [--quick]`` prints both; ``mecanum-benchmarks --only
 traction`` runs the same as a section.
 
 Accuracy, against the same equations with :data:`REFERENCE_SUBSTEPS` steps per control period
@@ -28,10 +28,11 @@ import numpy as np
 import baselines
 from benchmarks.env_throughput import compare_scenarios
 from benchmarks.timing import Report
-from mecanum_gym import layout
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.scenarios import make_scenario
-from mecanum_gym.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.envs.simulator import BatchSimulator, SimulationConfig
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.physics import layout
+from mecanum_gym.scenario.presets import make_scenario
+from train.cli import summary
 
 SUBSTEPS = (1, 2, 3, 4, 8, 16)
 REFERENCE_SUBSTEPS = 1024
@@ -86,7 +87,9 @@ def integrator_accuracy(report: Report, steps: int = 200) -> None:
 
 def traction_vs_rigid(report: Report, num_envs: int, repeats: int, seconds: float) -> None:
     """The native vector env on ``slippery`` against ``paper`` (pre-drawn random actions)."""
-    _, slip, _ = compare_scenarios(report, num_envs, repeats, seconds, "paper", "slippery", "slip model")
+    _, slip, _ = compare_scenarios(
+        report, num_envs, repeats, seconds, rigid="paper", other="slippery", what="slip model"
+    )
     if num_envs >= 16384:
         target = f"slippery at N = {num_envs} >= 0.5M env-steps/s"
         report.check(target, f"{slip.median / 1e6:.2f}M/s", slip.median >= 5e5)
@@ -98,15 +101,19 @@ def traction(report: Report, num_envs: int, repeats: int, seconds: float) -> Non
     traction_vs_rigid(report, num_envs, repeats, seconds)
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``mecanum-benchmarks-traction``."""
+    parser = argparse.ArgumentParser(prog="mecanum-benchmarks-traction", description=summary(__doc__))
     parser.add_argument("--quick", action="store_true", help="N = 1024 and fewer repetitions")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run both sections and print their figures."""
+    quick = build_parser().parse_args(argv).quick
     report = Report()
     with report.section("Slip model: its midpoint steps and the vector env"):
-        if args.quick:
+        if quick:
             traction(report, 1024, 3, 0.1)
         else:
             traction(report, 16384, 5, 0.3)

@@ -29,9 +29,11 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("mecanum-tune", "train.tune"),
     ("mecanum-sweep", "train.sweep"),
     ("mecanum-pareto", "train.pareto"),
-    ("python -m train.curves", "train.curves"),
-    ("python -m train.tuning_report", "train.tuning_report"),
-    ("python -m train.slip", "train.slip"),
+    ("mecanum-curves", "train.curves"),
+    ("mecanum-tuning-report", "train.tuning_report"),
+    ("mecanum-slip", "train.slip"),
+    ("mecanum-benchmarks", "benchmarks.run_all"),
+    ("mecanum-benchmarks-traction", "benchmarks.traction"),
 )
 
 #: The figures of ``benchmarks/results`` that the results pages show, served beside the pages.
@@ -64,7 +66,7 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _bound(value: float, error_bound: float) -> str:
-    from mecanum_gym.observation import FLOAT32_MAX
+    from mecanum_gym.envs.observation import FLOAT32_MAX
 
     magnitude = abs(float(value))
     sign = "-" if value < 0 else ""
@@ -79,7 +81,7 @@ def _bound(value: float, error_bound: float) -> str:
 
 def observation_table(_: str | None = None) -> str:
     """The observation's entries, their meaning, unit and bounds (``error_bound`` symbolic)."""
-    from mecanum_gym.observation import OBSERVATION_ENTRIES, observation_space
+    from mecanum_gym.envs.observation import OBSERVATION_ENTRIES, observation_space
 
     error_bound = 2.5  # any value; the bounds equal to it are written as the name
     space = observation_space(error_bound)
@@ -94,7 +96,7 @@ def observation_table(_: str | None = None) -> str:
 
 def info_table(_: str | None = None) -> str:
     """The keys of ``info``: shape per robot, dtype, unit, meaning."""
-    from mecanum_gym.info import INFO_FIELDS
+    from mecanum_gym.envs.info import INFO_FIELDS
 
     rows = [
         [f"`{key}`", str(field.shape), np.dtype(field.dtype).name, field.unit, field.description]
@@ -108,8 +110,8 @@ def env_arguments_table(_: str | None = None) -> str:
     import inspect
     from dataclasses import fields
 
-    from mecanum_gym.env import MecanumTrackEnv
-    from mecanum_gym.simulator import SimulationConfig
+    from mecanum_gym.envs.env import MecanumTrackEnv
+    from mecanum_gym.envs.simulator import SimulationConfig
 
     signature = inspect.signature(MecanumTrackEnv.__init__).parameters
     rows = [[f"`{n}`", f"`{p.default!r}`"] for n, p in signature.items() if p.default is not p.empty]
@@ -119,25 +121,25 @@ def env_arguments_table(_: str | None = None) -> str:
 
 #: The data classes whose fields a page lists, by the key of the ``fields`` marker.
 DATA_CLASSES: dict[str, tuple[str, str]] = {
-    "scenario": ("mecanum_gym.scenarios", "Scenario"),
-    "robot": ("mecanum_gym.robot", "RobotParams"),
-    "uncertainty": ("mecanum_gym.uncertainty", "ParameterUncertainty"),
-    "sensor_noise": ("mecanum_gym.scenarios", "SensorNoise"),
-    "actuator": ("mecanum_gym.plant", "Actuator"),
-    "sensors": ("mecanum_gym.plant", "Sensors"),
-    "traction": ("mecanum_gym.traction", "Traction"),
+    "scenario": ("mecanum_gym.scenario.scenarios", "Scenario"),
+    "robot": ("mecanum_gym.scenario.robot", "RobotParams"),
+    "uncertainty": ("mecanum_gym.scenario.uncertainty", "ParameterUncertainty"),
+    "sensor_noise": ("mecanum_gym.scenario.sensors", "SensorNoise"),
+    "actuator": ("mecanum_gym.scenario.actuator", "Actuator"),
+    "sensors": ("mecanum_gym.scenario.sensors", "Sensors"),
+    "traction": ("mecanum_gym.scenario.traction", "Traction"),
     "train-config": ("train.train", "TrainConfig"),
     "train-evaluation": ("train.train", "EvaluationConfig"),
     "train-checkpoint": ("train.train", "CheckpointConfig"),
-    "residual": ("agents.policy", "ResidualSpec"),
+    "residual": ("agents.residual", "ResidualSpec"),
     "training-reward": ("agents.training_reward", "TrackingReward"),
     "sweep": ("train.sweep", "SweepConfig"),
 }
 
 #: The registries of named parts, by the key of the ``kinds`` marker.
 REGISTRIES: dict[str, tuple[str, str]] = {
-    "trajectories": ("mecanum_gym.trajectories", "TRAJECTORIES"),
-    "disturbances": ("mecanum_gym.disturbances", "DISTURBANCES"),
+    "trajectories": ("mecanum_gym.scenario.trajectories", "TRAJECTORIES"),
+    "disturbances": ("mecanum_gym.scenario.disturbances", "DISTURBANCES"),
 }
 
 PARAM = re.compile(r"^\s*:param (\w+):(.*(?:\n(?!\s*:(?:param|raises|returns?|r?type)\b)\s+\S.*)*)", re.M)
@@ -155,9 +157,7 @@ def _default_of(field: Any) -> str:
         return f"`{field.default!r}`"
     if field.default_factory is not MISSING:
         value = field.default_factory()
-        return (
-            f"`{value.name}`" if hasattr(value, "name") and not hasattr(value, "to_dict") else "its own table"
-        )
+        return f"`{value.name}`" if hasattr(value, "name") else "its own table"
     return "required"
 
 
@@ -204,7 +204,7 @@ def _effects(scenario: Any) -> str:
 
 def presets_table(_: str | None = None) -> str:
     """The named presets with their description and main settings."""
-    from mecanum_gym.scenarios import PRESETS
+    from mecanum_gym.scenario.presets import PRESETS
 
     rows = [
         [
@@ -234,7 +234,7 @@ def presets_table(_: str | None = None) -> str:
 
 def preset_yaml(name: str | None) -> str:
     """A preset as the YAML mapping a scenario file would hold."""
-    from mecanum_gym.scenarios import PRESETS
+    from mecanum_gym.scenario.presets import PRESETS
 
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}")
@@ -244,7 +244,7 @@ def preset_yaml(name: str | None) -> str:
 
 def metrics_table(_: str | None = None) -> str:
     """The metrics of an episode, with their unit."""
-    from mecanum_gym.metrics import METRICS
+    from mecanum_gym.evaluation.metrics import METRICS
 
     rows = [[f"`{name}`", metric.unit, metric.description] for name, metric in METRICS.items()]
     return _table(["metric", "unit", "what it is"], rows)

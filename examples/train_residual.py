@@ -24,9 +24,7 @@ def main() -> None:
     env_kwargs = {"scenario": "randomized", "duration": 15.0, "reward_effort_weight": 0.5}
     residual = ResidualSpec(base="nnasmc", scale=0.2, observe_base=True)
     # All robots in one compiled batch, NNASMC and the composition batched: an SB3 VecEnv.
-    venv = residual_vec_env(
-        args.n_envs, env_kwargs, base=residual.base, scale=residual.scale, observe_base=True, seed=0
-    )
+    venv = residual_vec_env(args.n_envs, env_kwargs, residual, seed=0)
     hyperparameters = {
         "n_steps": 256,
         "batch_size": 256,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mecanum_gym  # noqa: F401
-from mecanum_gym.env import MecanumTrackEnv
+from mecanum_gym.envs.env import MecanumTrackEnv
 
 
 @pytest.fixture
@@ -42,7 +42,7 @@ def test_bad_actions_raise_and_leave_the_state_unchanged(
 
 @pytest.mark.parametrize("dtype", ["<U1", "complex128", "bool", "timedelta64[s]", "object"])
 def test_the_single_and_the_vector_env_refuse_the_same_non_real_actions(dtype: str) -> None:
-    from mecanum_gym.vector_env import MecanumTrackVectorEnv
+    from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
 
     single = MecanumTrackEnv()
     single.reset(seed=0)
@@ -99,13 +99,13 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
         ({"uncertainty": {"mass": 0.0}}, "uncertainty.mass must be > 0"),
         ({"uncertainty": {"payload": 2.0}}, "unknown uncertainty field"),
         ({"sensor_noise": {"position": -0.1}}, "sensor_noise.position"),
-        ({"torque_limit": 0.0}, "torque_limit must be a finite number > 0"),
-        ({"duration": float("inf")}, "duration must be a finite number > 0"),
+        ({"torque_limit": 0.0}, "torque_limit must be > 0"),
+        ({"duration": float("inf")}, "duration must be finite"),
         ({"duration": 0.001}, "shorter than one control period"),
-        ({"initial_offset": (0.0, 1.0)}, "initial_offset must be three numbers"),
+        ({"initial_offset": (0.0, 1.0)}, "initial_offset must be 3 numbers"),
         ({"control_period": -0.01}, "control_period must be > 0"),
         ({"control_period": float("nan")}, "control_period must be finite"),
-        ({"physics_substeps": 0}, "physics_substeps must be >= 1"),
+        ({"physics_substeps": 0}, "physics_substeps must be a whole number >= 1"),
         ({"physics_substeps": 1.5}, "physics_substeps must be a whole number"),
         ({"control_period": 1e-9}, r"control_period must be >= 1e-05 s"),
         ({"physics_substeps": 10**7}, r"physics step 1e-09 s; it must be >= 1e-06 s.*at most 10000 substeps"),
@@ -113,6 +113,10 @@ def test_out_of_range_actions_are_clipped(env: MecanumTrackEnv) -> None:
         ({"control_period": 0.25}, "cannot be integrated stably"),
         ({"scenario": "randomized", "control_period": 0.06}, "cannot be integrated stably"),
         ({"error_bound": 0.0}, "error_bound must be > 0"),
+        (
+            {"scenario": "slippery", "slip_substeps": 10**5},
+            "slip model's step 1e-07 s; it must be >= 1e-06 s",
+        ),
         ({"reward_effort_weight": -1.0}, "reward_effort_weight must be >= 0"),
         ({"wheel_count": 3}, "unknown scenario field.*wheel_count"),
     ],

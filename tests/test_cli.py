@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from baselines import CONTROLLERS
-from mecanum_gym.scenarios import PRESETS
+from mecanum_gym.scenario.presets import PRESETS
 from train import cli
 from train.evaluate import main as evaluate_main
 from train.paper import main as paper_main
@@ -187,7 +187,7 @@ def test_no_help_shows_rest_markup(command: str, capsys: pytest.CaptureFixture[s
 
 def test_plain_text_drops_inline_markup() -> None:
     text = (
-        "``mecanum-tune``: see :func:`~mecanum_gym.evaluation.evaluate`, :mod:`baselines`, "
+        "``mecanum-tune``: see :func:`~mecanum_gym.evaluation.episodes.evaluate`, :mod:`baselines`, "
         ":ref:`the guide <guide>` and **this**, *that*; 2*3*4 stays"
     )
     assert (

@@ -164,7 +164,7 @@ def _table_column(path: Path, header: str) -> list[str]:
 
 
 def test_the_readme_lists_every_preset_and_every_command() -> None:
-    from mecanum_gym.scenarios import PRESETS
+    from mecanum_gym.scenario.presets import PRESETS
 
     presets = [re.match(r"`(\w+)`", cell).group(1) for cell in _table_column(ROOT / "README.md", "preset")]  # type: ignore[union-attr]
     assert presets == list(PRESETS)

@@ -13,9 +13,9 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mecanum_gym
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.observation import OBSERVATION_NAMES, decode
-from mecanum_gym.simulator import SimulationConfig
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.observation import OBSERVATION_NAMES, decode
+from mecanum_gym.envs.simulator import SimulationConfig
 
 
 def rollout(env: gym.Env, seed: int, steps: int = 200) -> list:
@@ -280,3 +280,18 @@ def test_time_aware_observation_counts_to_the_registered_length() -> None:
         warnings.simplefilter("error")
         warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")
         check_env(gym.wrappers.TimeAwareObservation(gym.make(mecanum_gym.ENV_ID)), skip_render_check=True)
+
+
+def test_the_layout_names_each_observation_entry_where_the_table_has_it() -> None:
+    from mecanum_gym.envs.observation import OBSERVATION_NAMES
+    from mecanum_gym.physics import layout
+
+    assert len(OBSERVATION_NAMES) == layout.OBS_SIZE
+    named = {
+        "err_x": layout.OBS_ERR_X, "err_y": layout.OBS_ERR_Y, "err_phi": layout.OBS_ERR_PHI,
+        "cos_phi": layout.OBS_COS_PHI, "sin_phi": layout.OBS_SIN_PHI, "ref_vx": layout.OBS_REF_VELOCITY,
+        "ref_ax": layout.OBS_REF_ACCELERATION, "wheel_1": layout.OBS_WHEEL_SPEED,
+    }  # fmt: skip
+    assert {name: OBSERVATION_NAMES.index(name) for name in named} == named
+    assert OBSERVATION_NAMES[layout.OBS_WHEEL_SPEED + layout.NUM_WHEELS - 1] == "wheel_4"
+    assert float(np.finfo(np.float32).max) == layout.FLOAT32_MAX

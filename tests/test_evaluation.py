@@ -13,14 +13,14 @@ import pytest
 from conftest import record_episode
 from numpy.typing import NDArray
 
-from mecanum_gym.env import MecanumTrackEnv
-from mecanum_gym.evaluation import check_seeds, evaluate
-from mecanum_gym.interface import ControlInterface
-from mecanum_gym.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
-from mecanum_gym.observation import decode
-from mecanum_gym.robot import inverse_kinematics_matrix
+from mecanum_gym.envs.env import MecanumTrackEnv
+from mecanum_gym.envs.interface import ControlInterface
+from mecanum_gym.envs.observation import decode
+from mecanum_gym.evaluation.episodes import check_seeds, evaluate
+from mecanum_gym.evaluation.metrics import RECORD_FIELDS, EpisodeRecorder, episode_metrics
+from mecanum_gym.scenario.robot import inverse_kinematics_matrix
+from train.cli import parse_seeds
 from train.evaluate import main as evaluate_main
-from train.evaluate import parse_seeds
 
 
 class IntegratingWheelLoop:
@@ -164,9 +164,9 @@ def test_summary_and_options_reach_the_metrics() -> None:
     ("seeds", "message"),
     [
         ([], "must not be empty"),
-        ([0, 1.5], r"whole numbers \(int\), got \[1.5\]"),
-        ([0, True], "whole numbers"),
-        ([3, -1], r">= 0, got \[-1\]"),
+        ([0, 1.5], r"seeds\[1\] must be a whole number, got 1.5"),
+        ([0, True], r"seeds\[1\] must be a whole number"),
+        ([3, -1], r"seeds\[1\] must be a whole number >= 0, got -1"),
         ([2, 5, 2], r"duplicates \[2\]"),
         ("0-9", "list of whole numbers"),
         (7, "list of whole numbers"),

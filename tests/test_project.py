@@ -1,9 +1,13 @@
-"""The project's own rules: ruff is clean, public objects are documented, CI runs the README."""
+"""The project's own rules: public objects are documented, the packages keep their layers.
 
+The checks of the repository's state (ruff, the README against CI, the shipped configs) are
+``.ci/run``'s lint steps, not tests.
+"""
+
+import ast
 import importlib
 import inspect
 import pkgutil
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -48,24 +52,36 @@ def test_every_public_function_and_class_is_documented(module_name: str) -> None
     assert not undocumented, f"undocumented in {module_name}: {undocumented}"
 
 
-def test_ruff_is_clean() -> None:
-    for args in (["check", "."], ["format", "--check", "."]):
-        result = subprocess.run(
-            [sys.executable, "-m", "ruff", *args], cwd=ROOT, capture_output=True, text=True
-        )
-        assert result.returncode == 0, result.stdout + result.stderr
+#: The subpackages of mecanum_gym, each with those it may import (besides ``mecanum_gym.specs``).
+LAYERS = {
+    "physics": set(),
+    "scenario": {"physics"},
+    "envs": {"physics", "scenario"},
+    "evaluation": {"physics", "scenario", "envs"},
+}
 
 
-def readme_commands() -> list[str]:
-    text = (ROOT / "README.md").read_text()
-    return re.findall(r"```bash\n(.*?)\n```", text, flags=re.S)[:2]
+def imported_modules(path: Path) -> set[str]:
+    """The modules a file imports (``from a.b import c`` counts as ``a.b``)."""
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
 
 
-def test_ci_runs_the_readme_test_command() -> None:
-    main, tests = readme_commands()
-    assert "mecanum-paper" in main
-    assert "pytest" in tests
-    assert tests.strip() in (ROOT / ".ci" / "run").read_text()
+@pytest.mark.parametrize("layer", LAYERS)
+def test_each_subpackage_imports_only_the_layers_below_it(layer: str) -> None:
+    allowed = {"specs", layer, *LAYERS[layer]}
+    for path in sorted((ROOT / "mecanum_gym" / layer).glob("*.py")):
+        for module in imported_modules(path):
+            parts = module.split(".")
+            if parts[0] == "mecanum_gym":
+                assert len(parts) > 1 and parts[1] in allowed, f"{path.name} imports {module}"
+            assert parts[0] not in {"baselines", "agents", "train"}, f"{path.name} imports {module}"
 
 
 @pytest.mark.slow
@@ -73,7 +89,8 @@ def test_the_env_and_the_controllers_run_without_the_rl_stack() -> None:
     """The layering of the packages: mecanum_gym imports neither baselines nor agents, and
     neither it nor baselines needs torch or Stable-Baselines3."""
     code = (
-        "import sys, gymnasium as gym, mecanum_gym, mecanum_gym.evaluation, mecanum_gym.rendering\n"
+        "import sys, gymnasium as gym, mecanum_gym\n"
+        "import mecanum_gym.evaluation.episodes, mecanum_gym.envs.rendering\n"
         "env = gym.make('MecanumTrack-v0'); env.reset(seed=0)\n"
         "assert not {'baselines', 'agents', 'train'} & set(sys.modules), sys.modules.keys()\n"
         "import baselines\n"

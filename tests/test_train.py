@@ -11,9 +11,10 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents import load_policy
 from agents.algorithms import make_model
-from agents.policy import PolicySpec, ResidualSpec, make_env, make_training_envs
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
+from agents.policy import PolicySpec, make_env, make_training_envs
+from agents.residual import ResidualSpec
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.evaluation.metrics import EpisodeRecorder, aggregate_metrics, episode_metrics
 from train.train import LOGGED_METRICS, TrainConfig, evaluate_model, load_config, main, train
 
 CONFIGS = Path(__file__).resolve().parents[1] / "train" / "configs"
@@ -38,37 +39,6 @@ def quick(name: str, timesteps: int = 300, **changes: Any) -> TrainConfig:
         hyper.update(learning_starts=50, buffer_size=1000, batch_size=32)
     values.update(changes)
     return TrainConfig.from_dict(values)
-
-
-def test_every_shipped_config_loads() -> None:
-    for name in NAMES:
-        config = load_config(CONFIGS / f"{name}.yaml")
-        assert config.name == name
-        assert (config.residual is not None) == name.startswith("residual_")
-        assert config.zero_init == name.startswith("residual_")
-        assert config.env["scenario"] == ("randomized_s2r" if "_s2r" in name else "randomized")
-        assert config.evaluation.seed >= 20_000  # validation seeds, apart from the test seeds
-
-
-def test_the_s2r_config_observes_the_history_and_trains_on_the_millimetre_reward() -> None:
-    config = load_config(CONFIGS / "residual_ppo_s2r.yaml")
-    assert config.residual is not None and config.training_reward is not None
-    assert (config.residual.base, config.residual.scale, config.residual.history) == ("smc", 0.3, 4)
-    assert config.policy_spec().observation_shape == (15 + 4 + 4 * 11,)
-    assert config.training_reward.position_scale == 0.002
-
-
-def test_the_tuned_base_config_carries_the_options_of_the_tuned_file() -> None:
-    import json
-
-    config = load_config(CONFIGS / "residual_ppo_s2r_tuned.yaml")
-    tuned = json.loads((CONFIGS / "tuned" / "smc_randomized_s2r.json").read_text())
-    assert config.residual is not None and config.training_reward is not None
-    assert config.residual.base == tuned["controller"] == "smc"
-    assert config.residual.base_options == tuned["options"]
-    # the effort reference is the tuned controller's mean squared normalised torque (30 s, 4 wheels, 30 N m)
-    effort = tuned["tuned"]["control_energy"] / (30.0 * 4 * 30.0**2)
-    assert config.training_reward.effort_reference == pytest.approx(effort, rel=1e-2)
 
 
 @pytest.mark.parametrize(
@@ -213,7 +183,7 @@ def test_main_trains_from_a_yaml_file(tmp_path: Path, capsys: pytest.CaptureFixt
         ({"hyperparameters": {"learning_rat": 0.1}}, "learning_rat"),
         ({"residual": {"base": "nnasmc", "scal": 0.2}}, "scal"),
         ({"residual": {"base": "nnasmc", "scale": 0.0}}, "scale"),
-        ({"residual": {"base": "nnasmcc"}}, "residual base.*'nnasmcc'"),
+        ({"residual": {"base": "nnasmcc"}}, r"residual\.base must be one of the controllers.*'nnasmcc'"),
         ({"residual": {"base": "smc", "base_options": {"sgn": "sat", "lamda": 1}}}, "base_options.*lamda"),
         ({"residual": {"base": "smc", "base_options": {"sgn": "bad"}}}, "base_options.*sgn"),
         ({"hyperparameters": {"policy_kwargs": {"net_arc": [8]}}}, "policy_kwargs.*net_arc"),

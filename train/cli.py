@@ -19,19 +19,23 @@ from typing import Any
 
 from gymnasium.error import DependencyNotInstalled
 
-from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
-from mecanum_gym.scenarios import PRESETS, make_scenario
+from mecanum_gym.evaluation.episodes import check_seeds
+from mecanum_gym.evaluation.metrics import DEFAULT_SETTLE_TIME
+from mecanum_gym.scenario.presets import PRESETS, make_scenario
 
 __all__ = [
     "ERROR_STATUS",
     "EXTRA_MODULES",
     "MissingExtra",
     "add_env_options",
+    "check_run_name",
     "env_arguments",
     "fail",
     "load_scenario_file",
+    "parse_seeds",
     "plain_text",
     "prepare_output",
+    "read_yaml",
     "require_extra",
     "scenario_spec",
     "summary",
@@ -105,6 +109,37 @@ def summary(doc: str | None) -> str:
     return plain_text(" ".join(paragraph.split()))
 
 
+def check_run_name(value: Any, where: str) -> str:
+    """``value``, after checking that it can name a run's directory: letters, digits, ``_``, ``-``, ``.``.
+
+    :raises ValueError: naming ``where``.
+    """
+    if not isinstance(value, str) or not re.fullmatch(r"[\w.-]+", value):
+        raise ValueError(f"{where} must be letters, digits, '_', '-' or '.', got {value!r}")
+    return value
+
+
+_SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
+
+
+def parse_seeds(specs: Sequence[str]) -> list[int]:
+    """Seeds from ``"0-99"`` (inclusive range), ``"7"``, or comma-separated mixes (``"0-4,10"``).
+
+    :raises ValueError: a malformed token, an empty or reversed range, or a duplicate seed.
+    """
+    seeds: list[int] = []
+    for token in (t for spec in specs for t in spec.split(",")):
+        match = _SEED_TOKEN.match(token.strip())
+        if match is None:
+            raise ValueError(f"seeds are whole numbers >= 0 or ranges like 0-99, got {token!r}")
+        first = int(match.group(1))
+        last = int(match.group(2)) if match.group(2) is not None else first
+        if last < first:
+            raise ValueError(f"seed range {token!r} is reversed")
+        seeds.extend(range(first, last + 1))
+    return list(check_seeds(seeds))
+
+
 def fail(prog: str, error: BaseException | str) -> int:
     """Print ``PROG: error: MESSAGE`` on one line of stderr; returns :data:`ERROR_STATUS`."""
     message = " ".join(str(error).split())
@@ -130,10 +165,28 @@ def prepare_output(out: str | Path, option: str = "--out") -> Path:
     return out
 
 
+def read_yaml(path: Path, what: str) -> Any:
+    """The data of the YAML file ``path``, read with ``yaml.safe_load``.
+
+    :param what: what the file is, for the messages ("scenario file", "options file").
+    :raises ValueError: no such file, or YAML that does not parse.
+    :raises MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
+    """
+    if not path.is_file():
+        raise ValueError(f"no such {what}: {path}")
+    require_extra("rl", f"reading {path}", ["yaml"])
+    import yaml
+
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path} is not valid YAML: {error}") from error
+
+
 def load_scenario_file(path: str | Path) -> dict[str, Any]:
     """The scenario of a YAML file, read with ``yaml.safe_load`` and validated as keyword arguments are.
 
-    The file holds a mapping as :func:`mecanum_gym.scenarios.make_scenario` takes it, e.g.
+    The file holds a mapping as :func:`mecanum_gym.scenario.presets.make_scenario` takes it, e.g.
     ``{"base": "paper", "torque_limit": 50, "disturbances": [...]}``.
 
     :returns: the mapping, checked by building the scenario.
@@ -141,15 +194,7 @@ def load_scenario_file(path: str | Path) -> dict[str, Any]:
     :raises MissingExtra: PyYAML (of the ``rl`` extra) is not installed.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"no such scenario file: {path}")
-    require_extra("rl", f"reading {path}", ["yaml"])
-    import yaml
-
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path} is not valid YAML: {error}") from error
+    values = read_yaml(path, "scenario file")
     if not isinstance(values, dict):
         raise ValueError(f"{path} must hold a mapping of scenario fields, got {values!r}")
     try:
@@ -162,7 +207,7 @@ def load_scenario_file(path: str | Path) -> dict[str, Any]:
 def scenario_spec(spec: str, relative_to: str | Path | None = None) -> str | dict[str, Any]:
     """A preset name as is, or the scenario of a YAML file (``.yaml`` or ``.yml``).
 
-    :param spec: a preset name of :data:`mecanum_gym.scenarios.PRESETS` or a file path.
+    :param spec: a preset name of :data:`mecanum_gym.scenario.presets.PRESETS` or a file path.
     :param relative_to: the directory a relative file path starts from (default: the working one).
     :raises ValueError: neither a preset nor a readable scenario file.
     :raises MissingExtra: a file, without PyYAML.

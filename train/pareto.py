@@ -21,9 +21,8 @@ from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 
-from mecanum_gym.scenarios import PRESETS
-from train.cli import MissingExtra, fail, require_extra
-from train.evaluate import parse_seeds
+from mecanum_gym.scenario.presets import PRESETS
+from train.cli import MissingExtra, fail, parse_seeds, require_extra
 from train.policies import NamedPolicy, evaluate_all, resolve_policy, scripted_policy
 
 __all__ = ["DEFAULT_OUTER_KP", "DEFAULT_POLICIES", "front_policies", "main", "plot_scenario"]

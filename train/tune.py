@@ -8,7 +8,7 @@ r"""``mecanum-tune``: tune a scripted controller's options on a scenario with Op
 
 Each (controller, scenario) pair is one study of ``--trials`` trials, the same budget for every
 controller. A trial builds the controller with the options Optuna suggests (the search space of
-:data:`SEARCH_SPACES`), runs it on the validation seeds with :func:`mecanum_gym.evaluation.evaluate`
+:data:`SEARCH_SPACES`), runs it on the validation seeds with :func:`mecanum_gym.evaluation.episodes.evaluate`
 and reports the means over the episodes.
 
 **Objective and constraints.** Optuna minimises the validation ``settled_rmse`` under the
@@ -42,10 +42,11 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from mecanum_gym.evaluation import evaluate
-from mecanum_gym.scenarios import PRESETS
-from mecanum_gym.vector_env import MecanumTrackVectorEnv
-from train.cli import MissingExtra, fail, require_extra, summary
+from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
+from mecanum_gym.evaluation.episodes import evaluate
+from mecanum_gym.scenario.presets import PRESETS
+from mecanum_gym.specs import check_int
+from train.cli import MissingExtra, fail, parse_seeds, require_extra, summary
 from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
@@ -274,8 +275,7 @@ def check_study(
         raise ValueError(f"unknown controller {controller!r}; known: {sorted(SEARCH_SPACES)}")
     if scenario not in PRESETS:
         raise ValueError(f"unknown scenario {scenario!r}; known: {sorted(PRESETS)}")
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ValueError(f"trials must be a whole number >= 1, got {trials!r}")
+    check_int(trials, "trials", at_least=1)
     path = Path(study_dir) / f"{controller}_{scenario}"
     if not resume and path.exists():
         raise ValueError(f"{path} already holds a study; pass --resume or another --study-dir")
@@ -416,8 +416,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-tune``; 0 on success, 2 on bad input (the message on stderr)."""
-    from train.evaluate import parse_seeds
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
