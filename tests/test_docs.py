@@ -301,7 +301,7 @@ def check_command(words: list[str]) -> None:
         assert args[:1] == ["-m"] and len(args) >= 2, f"{words}: expected python3 -m MODULE"
         module, args = args[1], args[2:]
         if module.startswith("benchmarks.") or module.startswith("rl_zoo3."):
-            # benchmarks is no package of the install: a module of the repository's folder
+            # a module of the repository's folder (benchmarks is installed too, for its console scripts)
             path = ROOT / (module.replace(".", "/") + ".py")
             assert module.startswith("rl_zoo3.") or path.is_file(), f"{words}: no module {module}"
             return
