@@ -32,6 +32,7 @@ from baselines.filters import FilteredDifference
 from baselines.options import Option, flag, gain, number
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
+from baselines.predictor import BELIEF_OPTIONS, MODEL_BELIEF_OPTIONS
 from mecanum_gym.observation import DecodedObservation
 from mecanum_gym.robot import inertia_matrix
 
@@ -47,7 +48,11 @@ class PIDPolicy(ScriptedPolicy):
     - ``kp`` (2.5, > 0), ``ki`` (35, >= 0), ``kd`` (0, >= 0): one number or four;
     - ``derivative_filter``: the time constant of the filtered difference, s (0.02);
     - ``feedforward``: add ``M0 qddot_d + D0 qdot`` (False);
-    - ``anti_windup``: hold the integrators of a saturated row (True).
+    - ``anti_windup``: hold the integrators of a saturated row (True);
+    - the beliefs ``model_delay``, ``model_latency`` (s, whole control periods, 0), over which the
+      law sees the observation predicted with the nominal model (:mod:`baselines.predictor`),
+      ``predictor_filter`` (0.01 s) and the predictor's ``model_time_constant`` and
+      ``model_coulomb_friction`` (0; the PID's law itself has no model).
 
     :param env: a MecanumTrack env (see :func:`baselines.policy.control_context`).
     :param options: the options above.
@@ -62,6 +67,8 @@ class PIDPolicy(ScriptedPolicy):
         "derivative_filter": Option(0.02, number()),
         "feedforward": Option(False, flag()),
         **ANTI_WINDUP_OPTION,
+        **BELIEF_OPTIONS,
+        **MODEL_BELIEF_OPTIONS,
     }
 
     def _build(self) -> None:

@@ -1,4 +1,4 @@
-"""The scripted-policy interface shared by the three controllers.
+"""The scripted-policy interface shared by the controllers.
 
 A :class:`ScriptedPolicy` is built from an env, from which it takes only what a controller may know
 (:class:`ControlContext`: the nominal robot, the control period and the torque limit), and then
@@ -6,10 +6,17 @@ sees nothing but observations. It speaks Stable-Baselines3's ``predict`` interfa
 keeps its memory per row (:class:`~baselines.batch.BatchMemory`), reallocates it when the batch
 size changes and clears the rows where ``episode_start`` is true, so that SB3's
 ``evaluate_policy``, the vector env and a residual-RL wrapper all use it the same way.
+
+Every policy has a :class:`~baselines.predictor.SmithPredictor` built from its belief options
+(``model_delay``, ``model_latency`` and, for the model-based ones, ``model_time_constant`` and
+``model_coulomb_friction``): with a delay or latency belief the law sees the observation predicted
+to the step its command acts, and the predictor keeps every command sent. At the default beliefs
+(all 0) it does nothing and the policy is what it was without it, bit for bit.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -20,6 +27,7 @@ from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory
 from baselines.options import Option, flag, resolve_options
+from baselines.predictor import SmithPredictor
 from mecanum_gym.observation import OBS_SIZE, DecodedObservation, decode
 from mecanum_gym.robot import RobotParams
 from mecanum_gym.specs import check_real
@@ -97,8 +105,10 @@ def control_context(env: Any) -> ControlContext:
 class ScriptedPolicy(ABC):
     """A controller with SB3's ``predict`` interface, batched over robots.
 
-    Subclasses declare ``name`` and ``declared_options``, build their parts in :meth:`_build`
-    (declaring their memory there) and compute the wheel torques in :meth:`_torque`.
+    Subclasses declare ``name`` and ``declared_options`` (with the belief options of
+    :mod:`baselines.predictor`), build their parts in :meth:`_build` (declaring their memory
+    there) and compute the wheel torques in :meth:`_torque` from the observation that
+    :meth:`_predicted` gives.
 
     :param env: a MecanumTrack env, vector env, or a wrapper of one (see :func:`control_context`).
     :param options: the controller's options (see the subclass); unknown names are an error.
@@ -112,6 +122,9 @@ class ScriptedPolicy(ABC):
         self.context = control_context(env)
         self.options: dict[str, Any] = resolve_options(self.name, self.declared_options, options)
         self.memory = BatchMemory()
+        self.predictor = SmithPredictor(
+            self.context.robot, self.context.control_period, self.options, self.memory
+        )
         self._build()
 
     @abstractmethod
@@ -121,6 +134,27 @@ class ScriptedPolicy(ABC):
     @abstractmethod
     def _torque(self, obs: DecodedObservation) -> NDArray[np.float64]:
         """Wheel torques ``(B, 4)``, N m, before saturation; update the memory."""
+
+    def _predicted(self, obs: DecodedObservation) -> DecodedObservation:
+        """The observation the law sees: predicted from the measured one (see :mod:`baselines.predictor`).
+
+        The predictor's own disturbance estimate acts over the predicted periods; controllers with
+        an estimator override this to estimate at the measurement's time first.
+        """
+        self.predictor.estimate(obs)
+        return self.predictor.predict(obs, disturbance=self.predictor.disturbance)
+
+    def _lag_command(self, torque: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The command that brings the believed motor torque to ``torque`` in one period.
+
+        With a believed lag ``tau``, ``u(t + dt) = a u(t) + (1 - a) u_c`` with ``a = exp(-dt / tau)``,
+        so ``u_c = (torque - a u) / (1 - a)`` from the motor torque predicted for the step the
+        command acts; without a lag belief, ``torque`` itself.
+        """
+        if not self.predictor.model.lag or self.predictor.motor_torque is None:
+            return torque
+        a = math.exp(-self.context.control_period / self.predictor.model.time_constant)
+        return (torque - a * self.predictor.motor_torque) / (1.0 - a)
 
     def _integration_gate(self, torque: NDArray[np.float64]) -> NDArray[np.float64]:
         """Per row, 1.0 where the integrators may integrate this step, 0.0 where they hold.
@@ -190,7 +224,12 @@ class ScriptedPolicy(ABC):
             self.memory.allocate(batch)
         elif starts is not None and starts.any():
             self.memory.clear(starts)
+        tracking = self.predictor.tracking
+        if tracking:
+            decoded = self._predicted(decoded)
         torque = self._torque(decoded)
         # np.minimum(np.maximum(.)) is np.clip without its Python-level overhead.
         action = np.minimum(np.maximum(torque / self.context.torque_limit, -1.0), 1.0).astype(np.float32)
+        if tracking:
+            self.predictor.record(action.astype(np.float64) * self.context.torque_limit)
         return (action[0] if single else action), state

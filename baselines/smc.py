@@ -35,6 +35,7 @@ from baselines.batch import apply_matrix
 from baselines.options import Option, choice, gain, number
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
+from baselines.predictor import BELIEF_OPTIONS, MODEL_BELIEF_OPTIONS
 from baselines.switching import SWITCHING_FUNCTIONS, switching_function
 from mecanum_gym.observation import DecodedObservation
 from mecanum_gym.robot import inertia_matrix
@@ -62,6 +63,12 @@ class SMCPolicy(ScriptedPolicy):
     - ``switching``: ``"unit"`` (eq. (16), default), ``"sign"``, ``"sat"`` or ``"tanh"``.
     - ``boundary_layer``: the width ``phi`` of ``sat`` and ``tanh``, rad/s (0.1).
     - ``anti_windup``: hold the integrators of a saturated row (True).
+    - the beliefs ``model_delay``, ``model_latency`` (s, whole control periods; the law sees the
+      observation predicted over them, :mod:`baselines.predictor`, with the disturbance estimate
+      of time constant ``predictor_filter``, 0.01 s), ``model_time_constant`` (s;
+      the predictor's motor lag, and the law's torque is commanded through its inverse,
+      :meth:`~baselines.policy.ScriptedPolicy._lag_command`) and ``model_coulomb_friction`` (N m;
+      the predictor's dry friction, and ``F_c sign(qdot_d)`` is added to the torque), all 0.
 
     :param env: a MecanumTrack env (see :func:`baselines.policy.control_context`).
     :param options: the options above.
@@ -72,6 +79,8 @@ class SMCPolicy(ScriptedPolicy):
         **OUTER_LOOP_OPTIONS,
         **SLIDING_MODE_OPTIONS,
         **ANTI_WINDUP_OPTION,
+        **BELIEF_OPTIONS,
+        **MODEL_BELIEF_OPTIONS,
     }
 
     def _build(self) -> None:
@@ -116,6 +125,10 @@ class SMCPolicy(ScriptedPolicy):
             + self._compensation(obs, angle_error, speed_error, qddot_d)
         )
         torque = apply_matrix(self.inertia, command)
+        coulomb = self.options["model_coulomb_friction"]
+        if coulomb > 0.0:
+            torque += coulomb * np.sign(qdot_d)
+        torque = self._lag_command(torque)
         gate = self._integration_gate(torque)
         self._learn(sliding, gate)
         angle_error += (self.dt * gate)[:, None] * speed_error
