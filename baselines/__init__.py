@@ -1,10 +1,12 @@
-"""The paper's three controllers (PID, SMC, NNASMC) as scripted policies for ``MecanumTrack-v0``.
+"""Scripted controllers for ``MecanumTrack-v0``: the paper's PID, SMC and NNASMC, and ADRC and MPC.
 
 Each controller is a kinematic outer loop on the pose (:mod:`baselines.outer_loop`, shared) and an
-inner loop on the wheel speeds: :mod:`baselines.pid`, :mod:`baselines.smc` (eq. (17)) or
-:mod:`baselines.nnasmc` (eqs. (18)-(23)). They take from the env only the nominal robot, the
-control period and the torque limit, then see only observations, and speak Stable-Baselines3's
-``predict`` interface, batched (:mod:`baselines.policy`)::
+inner loop on the wheel speeds: :mod:`baselines.pid`, :mod:`baselines.smc` (eq. (17)),
+:mod:`baselines.nnasmc` (eqs. (18)-(23)), :mod:`baselines.adrc` (an extended state observer and
+a PD law) or :mod:`baselines.mpc` (model predictive control solved by OSQP). Each takes beliefs
+about the loop's delays as options (:mod:`baselines.predictor`). They take from the env only the
+nominal robot, the control period and the torque limit, then see only observations, and speak
+Stable-Baselines3's ``predict`` interface, batched (:mod:`baselines.policy`)::
 
     import gymnasium as gym
     import mecanum_gym
@@ -21,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from baselines.adrc import ADRCPolicy
 from baselines.nnasmc import NNASMCPolicy
 from baselines.options import resolve_options
 from baselines.pid import PIDPolicy
@@ -29,6 +32,8 @@ from baselines.smc import SMCPolicy
 
 __all__ = [
     "CONTROLLERS",
+    "PAPER_CONTROLLERS",
+    "ADRCPolicy",
     "ControlContext",
     "NNASMCPolicy",
     "PIDPolicy",
@@ -43,10 +48,15 @@ _POLICIES: dict[str, type[ScriptedPolicy]] = {
     "pid": PIDPolicy,
     "smc": SMCPolicy,
     "nnasmc": NNASMCPolicy,
+    "adrc": ADRCPolicy,
 }
 
-#: The controllers' names, weakest first as the paper ranks them.
+#: The controllers' names: the paper's three, weakest first as the paper ranks them, then the
+#: comparators a control engineer would build.
 CONTROLLERS: tuple[str, ...] = tuple(_POLICIES)
+
+#: The paper's three controllers (``mecanum-paper`` reproduces their experiment).
+PAPER_CONTROLLERS: tuple[str, ...] = ("pid", "smc", "nnasmc")
 
 
 def check_options(name: str, options: Mapping[str, Any]) -> dict[str, Any]:

@@ -117,13 +117,15 @@ class ScriptedPolicy(ABC):
 
     name: ClassVar[str]
     declared_options: ClassVar[Mapping[str, Option]]
+    #: Whether the controller has an estimator that needs every command sent (ADRC, MPC).
+    estimates: ClassVar[bool] = False
 
     def __init__(self, env: Any, **options: Any) -> None:
         self.context = control_context(env)
         self.options: dict[str, Any] = resolve_options(self.name, self.declared_options, options)
         self.memory = BatchMemory()
         self.predictor = SmithPredictor(
-            self.context.robot, self.context.control_period, self.options, self.memory
+            self.context.robot, self.context.control_period, self.options, self.memory, self.estimates
         )
         self._build()
 

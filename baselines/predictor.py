@@ -88,12 +88,20 @@ class SmithPredictor:
     :param options: the controller's options: ``model_delay`` and ``model_latency``, and, if the
         controller is model-based, ``model_time_constant`` and ``model_coulomb_friction``.
     :param memory: the policy's memory, where the predictor declares its buffers.
+    :param keep_commands: keep the commands sent even without a belief that needs them (for a
+        controller's estimator, :meth:`measurement_input`).
     :raises ValueError: a delay or latency that is not a whole number of control periods.
     """
 
     def __init__(
-        self, robot: RobotParams, control_period: float, options: dict[str, Any], memory: BatchMemory
+        self,
+        robot: RobotParams,
+        control_period: float,
+        options: dict[str, Any],
+        memory: BatchMemory,
+        keep_commands: bool = False,
     ) -> None:
+        self.keep_commands = keep_commands
         self.dt = control_period
         self.delay = whole_periods(options, "model_delay", control_period)
         self.latency = whole_periods(options, "model_latency", control_period)
@@ -127,8 +135,8 @@ class SmithPredictor:
 
     @property
     def tracking(self) -> bool:
-        """Whether the predictor keeps the commands (it predicts, or it keeps a believed lag)."""
-        return self.active or self.model.lag
+        """Whether the predictor keeps the commands (it predicts, keeps a believed lag, or is asked to)."""
+        return self.active or self.model.lag or self.keep_commands
 
     def fresh(self) -> NDArray[np.bool_]:
         """``(B,)``: the rows whose measurement is new at this step (the first, or one after ``L``)."""

@@ -43,8 +43,9 @@ def rollout_actions(policy: baselines.ScriptedPolicy, env: gym.Env, seed: int, s
 # --- construction and options -------------------------------------------------------------------
 
 
-def test_controllers_are_the_papers_three() -> None:
-    assert CONTROLLERS == ("pid", "smc", "nnasmc")
+def test_controllers_are_the_papers_three_and_the_comparators() -> None:
+    assert baselines.PAPER_CONTROLLERS == ("pid", "smc", "nnasmc")
+    assert CONTROLLERS == ("pid", "smc", "nnasmc", "adrc")
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

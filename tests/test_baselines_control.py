@@ -198,7 +198,9 @@ def test_pid_tracks_the_nominal_circle_with_the_lag_linear_theory_predicts() -> 
     assert after.max() == pytest.approx(predicted, rel=0.02)
 
 
-@pytest.mark.parametrize(("name", "options"), [("smc", {}), ("nnasmc", {}), ("pid", {"feedforward": True})])
+@pytest.mark.parametrize(
+    ("name", "options"), [("smc", {}), ("nnasmc", {}), ("pid", {"feedforward": True}), ("adrc", {})]
+)
 def test_model_based_laws_track_the_nominal_circle_exactly(name: str, options: dict) -> None:
     """On the exact model the continuous-time laws leave no error; only sampling and integration remain.
 
@@ -231,7 +233,8 @@ def test_anti_windup_holds_the_integrators_of_saturated_rows(name: str) -> None:
     integral = held.memory["pose_error_integral"]
     assert not integral[0].any() and integral[1].all()
     assert free.memory["pose_error_integral"][0].any()
-    inner = {"pid": "speed_error_integral", "smc": "wheel_angle_error", "nnasmc": "rbf_weights"}[name]
+    inner = {"pid": "speed_error_integral", "smc": "wheel_angle_error", "nnasmc": "rbf_weights",
+             "adrc": "wheel_angle_error"}[name]  # fmt: skip
     assert not held.memory[inner][0].any() and held.memory[inner][1].any()
     assert free.memory[inner][0].any()
 

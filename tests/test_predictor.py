@@ -21,7 +21,7 @@ from mecanum_gym.robot import RobotParams, forward_kinematics_matrix, inertia_ma
 
 ROBOT = RobotParams()
 DT = 0.01
-BELIEF_CONTROLLERS = ("pid", "smc", "nnasmc")
+BELIEF_CONTROLLERS = baselines.CONTROLLERS
 
 
 def nominal_path(

@@ -123,6 +123,9 @@ def test_the_best_of_family_is_the_lowest_validation_error_tuned_or_default(tune
         policy.episodes, evaluate(lambda env: baselines.make("smc", env), "paper", [0], SHORT).episodes
     )
     np.testing.assert_equal(evaluate(tuned_policy("best"), "paper", [0], SHORT).episodes, policy.episodes)
+    write_tuned(record("adrc", 6e-4, 1e-4, observer_bandwidth=40.0))  # the comparators compete too
+    best = best_of_family("paper")
+    assert (best.controller, best.options_path) == ("adrc", tuned_dir / "adrc_paper.yaml")
 
 
 def test_an_unreachable_or_malformed_cluster_address_is_refused() -> None:

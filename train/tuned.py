@@ -9,9 +9,10 @@ A tuning study of controller ``C`` on scenario ``S`` writes two files into
   validation metrics of the default and of the tuned options.
 
 The *best of family* of a scenario is the scripted controller, tuned or default, with the lowest
-validation ``settled_rmse`` among the records of that scenario (all of :data:`baselines.CONTROLLERS`
-must have one). Policy names that :func:`tuned_policy` understands (and ``mecanum-eval --policy``
-with it):
+validation ``settled_rmse`` among the records of that scenario: each of
+:data:`baselines.PAPER_CONTROLLERS` must have one, and the other controllers of
+:data:`baselines.CONTROLLERS` (ADRC, MPC) compete where they have one. Policy names that
+:func:`tuned_policy` understands (and ``mecanum-eval --policy`` with it):
 
 - ``C:PATH.yaml``: controller ``C`` with the options of a YAML file;
 - ``C:tuned``: controller ``C`` with the tuned options of the scenario being evaluated;
@@ -160,19 +161,21 @@ def best_of_family(scenario: str, directory: str | Path | None = None) -> BestOf
 
     ``directory`` defaults to :data:`TUNED_DIR`.
 
-    Each controller competes with its tuned options and its defaults, on the validation seeds of
-    its study; a tie keeps the default (and the earlier controller of ``baselines.CONTROLLERS``).
+    Each controller with a record competes with its tuned options and its defaults, on the
+    validation seeds of its study; a tie keeps the default (and the earlier controller of
+    ``baselines.CONTROLLERS``).
 
-    :raises ValueError: a controller has no tuning record for ``scenario``.
+    :raises ValueError: one of the paper's controllers has no tuning record for ``scenario``.
     """
-    from baselines import CONTROLLERS
+    from baselines import CONTROLLERS, PAPER_CONTROLLERS
 
     candidates: list[tuple[float, int, BestOfFamily]] = []
     missing = []
     for rank, controller in enumerate(CONTROLLERS):
         options_path, record_path = tuned_paths(controller, scenario, directory)
         if not record_path.is_file():
-            missing.append(controller)
+            if controller in PAPER_CONTROLLERS:
+                missing.append(controller)
             continue
         record = read_record(record_path)
         for tuned, metrics in ((False, record.default), (True, record.tuned)):
