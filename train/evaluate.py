@@ -28,16 +28,27 @@ from __future__ import annotations
 
 import argparse
 import re
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
 from mecanum_gym.evaluation import check_seeds
 from mecanum_gym.interface import split_kwargs
-from train.cli import add_env_options, env_arguments, fail, prepare_output, scenario_spec
-from train.policies import evaluate_all, resolve_policy
+from mecanum_gym.jit import host_cpu
+from mecanum_gym.scenarios import PRESETS
+from train.cli import (
+    MissingExtra,
+    add_env_options,
+    env_arguments,
+    fail,
+    prepare_output,
+    require_extra,
+    scenario_spec,
+)
+from train.policies import LEARNED_ROWS_NOTE, evaluate_all, resolve_policy
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
-__all__ = ["main", "parse_seeds"]
+__all__ = ["main", "parse_seeds", "policy_help"]
 
 
 _SEED_TOKEN = re.compile(r"^(\d+)(?:-(\d+))?$")
@@ -61,19 +72,50 @@ def parse_seeds(specs: Sequence[str]) -> list[int]:
     return list(check_seeds(seeds))
 
 
+def policy_help() -> str:
+    """The forms of ``--policy`` and the scenario presets, as ``mecanum-eval --help`` ends with them."""
+    from baselines import CONTROLLERS
+
+    presets = textwrap.fill(", ".join(PRESETS), width=76, initial_indent="  ", subsequent_indent="  ")
+    return f"""\
+policies (--policy), each one of:
+  C              controller family C ({", ".join(CONTROLLERS)}) with its default options
+  C:FILE.yaml    controller C with the options of a YAML file, e.g.
+                 nnasmc:train/configs/tuned/nnasmc_paper.yaml
+  C:tuned        controller C with the options mecanum-tune wrote for the scenario
+                 evaluated (train/configs/tuned/C_SCENARIO.yaml)
+  best           the best of family of the scenario evaluated: of every controller
+                 family, tuned or default, the one with the lowest validation
+                 settled_rmse in the scenario's tuning records (train/configs/tuned/)
+  best:SCENARIO  the best of family of the preset SCENARIO, run on every scenario
+                 evaluated
+  MODEL.zip      a model saved by mecanum-train (needs the "rl" extra); loading a
+                 model runs code from it: evaluate only files you trust
+
+scenarios (--scenario): a preset or a YAML file of a scenario mapping. Presets:
+{presets}
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``mecanum-eval``; 0 on success, 2 on bad input (the message on stderr)."""
     parser = argparse.ArgumentParser(
-        prog="mecanum-eval", description="Score policies on MecanumTrack-v0 scenarios and seeds."
+        prog="mecanum-eval",
+        description="Score policies on MecanumTrack-v0 scenarios and seeds.",
+        epilog=policy_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
-        "--policy", nargs="+", required=True, help="controller names (pid smc nnasmc) or saved model zips"
+        "--policy",
+        nargs="+",
+        required=True,
+        help="controllers (C, C:FILE.yaml, C:tuned), best, best:SCENARIO or model zips: see below",
     )
     parser.add_argument(
         "--scenario",
         nargs="+",
         default=["paper"],
-        help="scenario presets or YAML scenario files (default paper)",
+        help="scenario presets (see below) or YAML scenario files (default paper)",
     )
     parser.add_argument(
         "--seeds", nargs="+", default=["0-99"], help="seeds, e.g. 0-99 or 0,5,7 (default 0-99)"
@@ -82,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     add_env_options(parser)
     args = parser.parse_args(argv)
     try:
+        require_extra("stats", parser.prog)
         seeds = parse_seeds(args.seeds)
         policies = [resolve_policy(spec) for spec in args.policy]
         env_kwargs = env_arguments(args.control_period, args.duration)
@@ -90,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             split_kwargs(spec, env_kwargs)
         prepare_output(args.out)
         results = evaluate_all(policies, scenarios, seeds, env_kwargs, settle_time=args.settle_time)
-    except ValueError as error:
+    except (MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     write_episodes_csv(args.out / "episodes.csv", results)
     settings = {
@@ -99,9 +142,12 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": seeds,
         "env_kwargs": env_kwargs,
         "settle_time": args.settle_time,
+        "machine": host_cpu(),
     }
     write_summary_json(args.out / "summary.json", results, settings)
     print(markdown_table(results))
+    if any(policy.learned for policy in policies):
+        print(f"\n{LEARNED_ROWS_NOTE}")
     return 0
 
 

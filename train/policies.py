@@ -18,9 +18,29 @@ from typing import Any
 from mecanum_gym.evaluation import Policy, PolicyFactory, evaluate
 from mecanum_gym.interface import ControlInterface
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME
+from train.cli import require_extra
 from train.reporting import Results
 
-__all__ = ["NamedPolicy", "evaluate_all", "load_learned_policy", "resolve_policy", "scripted_policy"]
+__all__ = [
+    "LEARNED_ROWS_NOTE",
+    "NamedPolicy",
+    "evaluate_all",
+    "load_learned_policy",
+    "resolve_policy",
+    "scripted_policy",
+]
+
+#: What a table with rows of saved models says of them. torch's matrix products (MKL on x86) take
+#: the code path of the CPU's vector extensions, and the closed loop grows the rounding: the same
+#: model and seeds on an AVX-512 Intel Xeon and an AVX2 AMD EPYC gave figures up to 5 % apart
+#: (scripted controllers: the same printed digits).
+LEARNED_ROWS_NOTE = (
+    "Rows of saved models depend on the CPU (torch's kernels pick their code path by its vector "
+    "extensions): between two x86 CPUs they moved by up to 5 %; scripted rows kept their digits."
+)
+
+#: The modules of the ``rl`` extra that loading a saved model needs.
+_MODEL_MODULES = ("torch", "stable_baselines3")
 
 
 @dataclass(frozen=True)
@@ -29,10 +49,12 @@ class NamedPolicy:
 
     :param label: the controller name or the model path, as given.
     :param factory: builds the policy for the evaluation's env.
+    :param learned: a saved model (its figures depend on the CPU: :data:`LEARNED_ROWS_NOTE`).
     """
 
     label: str
     factory: PolicyFactory
+    learned: bool = False
 
 
 def scripted_policy(name: str, env: ControlInterface, **options: Any) -> Policy:
@@ -53,18 +75,16 @@ def load_learned_policy(path: str | Path, env: ControlInterface) -> Policy:
     a second thread only adds OpenMP's synchronisation, and with another job on the machine each
     call then waits for a time slice (100 times slower measured here).
 
-    :raises ValueError: no such file, or the RL dependencies are not installed.
+    :raises ValueError: no such file.
+    :raises train.cli.MissingExtra: torch or Stable-Baselines3 (the ``rl`` extra) is not installed.
     """
     if not Path(path).is_file():
         raise ValueError(f"no such model file: {path}")
-    try:
-        import torch
+    require_extra("rl", f"loading {path}", _MODEL_MODULES)
+    import torch
 
-        from agents import load_policy
-    except ImportError as error:
-        raise ValueError(
-            f"loading {path} needs the RL part of the package (pip install 'mecanum-track[rl]'): {error}"
-        ) from error
+    from agents import load_policy
+
     torch.set_num_threads(1)
     try:
         return load_policy(path, env)
@@ -79,6 +99,8 @@ def resolve_policy(spec: str) -> NamedPolicy:
     ``nnasmc:tuned``, ``best`` and ``best:SCENARIO``.
 
     :raises ValueError: none of these, or a tuned name whose files are missing or malformed.
+    :raises train.cli.MissingExtra: a model file without the ``rl`` extra, or a tuned name's YAML
+        file without PyYAML.
     """
     from baselines import CONTROLLERS
     from train.tuned import tuned_policy
@@ -89,7 +111,8 @@ def resolve_policy(spec: str) -> NamedPolicy:
     if tuned is not None:
         return NamedPolicy(spec, tuned)
     if Path(spec).is_file():
-        return NamedPolicy(spec, partial(load_learned_policy, spec))
+        require_extra("rl", f"loading {spec}", _MODEL_MODULES)
+        return NamedPolicy(spec, partial(load_learned_policy, spec), learned=True)
     raise ValueError(
         f"unknown policy {spec!r}: neither a controller ({', '.join(CONTROLLERS)}) nor a model file"
     )
