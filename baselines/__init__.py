@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from baselines.adrc import ADRCPolicy
+from baselines.mpc import MPCPolicy
 from baselines.nnasmc import NNASMCPolicy
 from baselines.options import resolve_options
 from baselines.pid import PIDPolicy
@@ -35,6 +36,7 @@ __all__ = [
     "PAPER_CONTROLLERS",
     "ADRCPolicy",
     "ControlContext",
+    "MPCPolicy",
     "NNASMCPolicy",
     "PIDPolicy",
     "SMCPolicy",
@@ -42,6 +44,7 @@ __all__ = [
     "check_options",
     "control_context",
     "make",
+    "policy_class",
 ]
 
 _POLICIES: dict[str, type[ScriptedPolicy]] = {
@@ -49,6 +52,7 @@ _POLICIES: dict[str, type[ScriptedPolicy]] = {
     "smc": SMCPolicy,
     "nnasmc": NNASMCPolicy,
     "adrc": ADRCPolicy,
+    "mpc": MPCPolicy,
 }
 
 #: The controllers' names: the paper's three, weakest first as the paper ranks them, then the
@@ -67,6 +71,16 @@ def check_options(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
     if name not in _POLICIES:
         raise ValueError(f"unknown controller {name!r}; known: {list(CONTROLLERS)}")
     return resolve_options(name, _POLICIES[name].declared_options, options)
+
+
+def policy_class(name: str) -> type[ScriptedPolicy]:
+    """The class of the controller ``name``.
+
+    :raises ValueError: an unknown name.
+    """
+    if name not in _POLICIES:
+        raise ValueError(f"unknown controller {name!r}; known: {list(CONTROLLERS)}")
+    return _POLICIES[name]
 
 
 def make(name: str, env: Any, **options: Any) -> ScriptedPolicy:

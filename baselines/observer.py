@@ -27,9 +27,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory, apply_matrix
+from baselines.nominal_model import WheelModel
 from baselines.predictor import SmithPredictor
 
-__all__ = ["DisturbanceObserver", "bandwidth_gains"]
+__all__ = ["DisturbanceObserver", "bandwidth_gains", "kalman_gains"]
 
 
 def bandwidth_gains(
@@ -50,6 +51,35 @@ def bandwidth_gains(
     l1 = 1.0 - beta * beta
     l2 = (1.0 - beta) ** 2 / control_period
     return l1 * np.eye(4), l2 * np.asarray(inertia, dtype=np.float64)
+
+
+def kalman_gains(
+    model: WheelModel, disturbance_noise: float, speed_noise: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(L_y, L_d)`` of the steady-state Kalman filter of the observer's model.
+
+    The state ``(qdot, d)`` with ``d`` a random walk of standard deviation ``disturbance_noise``
+    (N m) a period on each wheel, the wheel speeds measured with white noise of standard deviation
+    ``speed_noise`` (rad/s); the gain ``K = P C^T (C P C^T + R)^-1`` of the current estimator, with
+    ``P`` the a-priori covariance of the discrete algebraic Riccati equation (scipy).
+
+    :param model: the nominal wheel model (its response of the speeds to the speeds and to ``d``).
+    :param disturbance_noise: N m, > 0.
+    :param speed_noise: rad/s, > 0.
+    """
+    from scipy.linalg import solve_discrete_are
+
+    transition = model.transition
+    a = np.zeros((8, 8))
+    a[:4, :4] = transition[4:8, 0:4]
+    a[:4, 4:] = transition[4:8, 12:16]
+    a[4:, 4:] = np.eye(4)
+    c = np.hstack((np.eye(4), np.zeros((4, 4))))
+    q = np.diag([0.0] * 4 + [disturbance_noise**2] * 4)
+    r = speed_noise**2 * np.eye(4)
+    covariance = solve_discrete_are(a.T, c.T, q, r)
+    gain = covariance @ c.T @ np.linalg.inv(c @ covariance @ c.T + r)
+    return np.asarray(gain[:4], dtype=np.float64), np.asarray(gain[4:], dtype=np.float64)
 
 
 class DisturbanceObserver:

@@ -45,7 +45,7 @@ def rollout_actions(policy: baselines.ScriptedPolicy, env: gym.Env, seed: int, s
 
 def test_controllers_are_the_papers_three_and_the_comparators() -> None:
     assert baselines.PAPER_CONTROLLERS == ("pid", "smc", "nnasmc")
-    assert CONTROLLERS == ("pid", "smc", "nnasmc", "adrc")
+    assert CONTROLLERS == ("pid", "smc", "nnasmc", "adrc", "mpc")
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

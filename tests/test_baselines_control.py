@@ -234,7 +234,7 @@ def test_anti_windup_holds_the_integrators_of_saturated_rows(name: str) -> None:
     assert not integral[0].any() and integral[1].all()
     assert free.memory["pose_error_integral"][0].any()
     inner = {"pid": "speed_error_integral", "smc": "wheel_angle_error", "nnasmc": "rbf_weights",
-             "adrc": "wheel_angle_error"}[name]  # fmt: skip
+             "adrc": "wheel_angle_error", "mpc": "wheel_angle_error"}[name]  # fmt: skip
     assert not held.memory[inner][0].any() and held.memory[inner][1].any()
     assert free.memory[inner][0].any()
 

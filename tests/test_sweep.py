@@ -300,6 +300,20 @@ def test_a_short_tuning_study_writes_options_that_beat_or_equal_the_default(
         run_study("nnasmc", "paper", trials=5, study_dir=tmp_path / "study", **kwargs)
 
 
+def test_a_study_of_a_comparator_searches_its_beliefs_within_the_preset_s_ranges(
+    local_ray: None, tmp_path: Path
+) -> None:
+    seeds, env = [30000], {"duration": 3.0}
+    kwargs: dict[str, Any] = {"seeds": seeds, "env_kwargs": env, "out": tmp_path / "tuned", "verbose": 0}
+    run_study("adrc", "paper_s2r", trials=4, study_dir=tmp_path / "study", **kwargs)
+    with (tmp_path / "study" / "adrc_paper_s2r" / "trials.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert len(rows) == 4 and {"model_delay", "model_latency", "model_time_constant"} <= set(rows[0])
+    for row in rows:
+        assert row["model_delay"] in ("0.0", "0.01") and 0.0 <= float(row["model_time_constant"]) <= 0.03
+    assert len({row["model_coulomb_friction"] for row in rows}) > 1
+
+
 def test_the_shipped_sweep_file_loads() -> None:
     sweep = load_sweep(ROOT / "train" / "configs" / "sweeps" / "residual_seeds.yaml")
     assert list(sweep.training) == ["residual_ppo", "residual_sac"] and sweep.seeds == [0, 1, 2, 3, 4]

@@ -12,12 +12,13 @@ import yaml
 
 import baselines
 from mecanum_gym.evaluation import evaluate
+from mecanum_gym.vector_env import MecanumTrackVectorEnv
 from train import tuned
 from train.evaluate import main as evaluate_main
 from train.evaluate import resolve_policy
 from train.ray_cluster import check_address
 from train.sweep_results import compare_runs, markdown_comparisons
-from train.tune import SEARCH_SPACES, default_point
+from train.tune import SEARCH_SPACES, belief_space, default_point, search_space
 from train.tuned import TuningRecord, best_of_family, read_options, tuned_policy, write_tuned
 
 SHORT = {"duration": 6.0}
@@ -54,6 +55,29 @@ def test_every_default_lies_in_its_search_range_and_the_default_point_is_the_def
             assert space[name].contains(value), (controller, name, value)
         assert baselines.make(controller, env, **point).options == baselines.make(controller, env).options
     assert "boundary_layer" not in default_point("smc")  # only searched with sat or tanh switching
+
+
+def test_the_beliefs_are_searched_for_the_effects_a_preset_draws_within_its_ranges() -> None:
+    s2r = belief_space("randomized_s2r")
+    assert s2r["model_delay"].choices == (0.0, 0.01, 0.02) and s2r["model_latency"].choices == (
+        0.0,
+        0.01,
+        0.02,
+    )
+    assert (s2r["model_time_constant"].low, s2r["model_time_constant"].high) == (0.0, 0.05)
+    assert (s2r["model_coulomb_friction"].low, s2r["model_coulomb_friction"].high) == (0.0, 3.0)
+    assert belief_space("paper") == {} and belief_space("paper_s2r", 0.005)["model_latency"].choices == (
+        0.0,
+        0.005,
+        0.01,
+    )
+    assert set(search_space("mpc", "randomized_s2r")) == set(SEARCH_SPACES["mpc"]) | set(s2r)
+    assert search_space("smc", "randomized_s2r") == SEARCH_SPACES["smc"]
+    assert set(search_space("smc", "randomized_s2r", beliefs=True)) == set(SEARCH_SPACES["smc"]) | set(s2r)
+    env = MecanumTrackVectorEnv(num_envs=1, scenario="randomized_s2r")
+    for controller in baselines.CONTROLLERS:
+        point = default_point(controller, search_space(controller, "randomized_s2r", beliefs=True))
+        assert baselines.make(controller, env, **point).options == baselines.make(controller, env).options
 
 
 def test_an_options_file_is_what_baselines_make_and_mecanum_eval_take(

@@ -4,12 +4,14 @@ r"""``mecanum-tune``: tune a scripted controller's options on a scenario with Op
 
     mecanum-tune --controller pid smc nnasmc --scenario paper randomized [--trials 40]
                  [--validation-seeds 30000-30031] [--out train/configs/tuned]
-                 [--study-dir results/tune] [--address ADDR] [--resume]
+                 [--study-dir results/tune] [--address ADDR] [--resume] [--beliefs]
 
 Each (controller, scenario) pair is one study of ``--trials`` trials, the same budget for every
 controller. A trial builds the controller with the options Optuna suggests (the search space of
-:data:`SEARCH_SPACES`), runs it on the validation seeds with :func:`mecanum_gym.evaluation.evaluate`
-and reports the means over the episodes.
+:data:`SEARCH_SPACES`, and for ADRC and MPC, or every controller with ``--beliefs``, the beliefs
+about the effects the preset draws, within its ranges: :func:`belief_space`), runs it on the
+validation seeds with :func:`mecanum_gym.evaluation.evaluate` and reports the means over the
+episodes.
 
 **Objective and constraints.** Optuna minimises the validation ``settled_rmse`` under the
 constraints that the mean ``control_energy`` and the mean ``chattering`` are not above the default
@@ -50,13 +52,16 @@ from train.ray_cluster import check_address, start_ray, trial_error
 from train.tuned import TUNED_DIR, TuningRecord, read_record, tuned_paths, write_tuned
 
 __all__ = [
+    "BELIEF_FAMILIES",
     "DEFAULT_TRIALS",
     "SEARCH_SPACES",
     "VALIDATION_SEEDS",
     "Searched",
+    "belief_space",
     "default_point",
     "main",
     "run_study",
+    "search_space",
     "validation_metrics",
 ]
 
@@ -136,17 +141,79 @@ SEARCH_SPACES: dict[str, dict[str, Searched]] = {
         "sigma": Searched(1e-3, 0.1, log=True),
         **_OUTER_LOOP,
     },
+    "adrc": {
+        "controller_bandwidth": Searched(4.0, 40.0, log=True),
+        "observer_bandwidth": Searched(15.0, 250.0, log=True),
+        **_OUTER_LOOP,
+    },
+    "mpc": {
+        "angle_weight": Searched(12.0**4 / 16.0, 12.0**4 * 16.0, log=True),
+        "speed_weight": Searched(36.0, 2304.0, log=True),
+        "disturbance_noise": Searched(0.1, 10.0, log=True),
+        "horizon": Searched(choices=(5, 10, 20)),
+        **_OUTER_LOOP,
+    },
 }
 
+#: The controllers whose studies also search their beliefs (``--beliefs`` adds them for every one):
+#: the comparators built for the effects a preset draws.
+BELIEF_FAMILIES: tuple[str, ...] = ("adrc", "mpc")
 
-def default_point(controller: str) -> dict[str, Any]:
-    """The controller's default value of each option of its search space (a scalar for a gain)."""
-    from baselines import NNASMCPolicy, PIDPolicy, SMCPolicy
 
-    classes = {cls.name: cls for cls in (PIDPolicy, SMCPolicy, NNASMCPolicy)}
-    declared = classes[controller].declared_options
+def belief_space(scenario: str, control_period: float = 0.01) -> dict[str, Searched]:
+    """The belief options searched on a preset: each effect it draws, within its range.
+
+    ``model_delay`` and ``model_latency`` among the whole control periods from 0 to the preset's
+    largest delay or latency; ``model_time_constant`` and ``model_coulomb_friction`` in ``[0,
+    largest]``. An effect the preset does not have is not searched (its belief stays 0, the
+    default, which every range contains).
+
+    :param scenario: a preset name.
+    :param control_period: s.
+    """
+    preset = PRESETS[scenario]
+
+    def largest(value: Any) -> float:
+        return float(value[1] if isinstance(value, tuple) else value)
+
+    space: dict[str, Searched] = {}
+    for option, value in (("model_delay", preset.actuator.delay), ("model_latency", preset.sensors.latency)):
+        periods = round(largest(value) / control_period)
+        if periods > 0:
+            space[option] = Searched(choices=tuple(k * control_period for k in range(periods + 1)))
+    for option, value in (
+        ("model_time_constant", preset.actuator.time_constant),
+        ("model_coulomb_friction", preset.actuator.coulomb_friction),
+    ):
+        if largest(value) > 0.0:
+            space[option] = Searched(0.0, largest(value))
+    return space
+
+
+def search_space(
+    controller: str, scenario: str, control_period: float = 0.01, beliefs: bool = False
+) -> dict[str, Searched]:
+    """The options a study of ``controller`` on ``scenario`` searches.
+
+    :data:`SEARCH_SPACES`, and :func:`belief_space` for the :data:`BELIEF_FAMILIES` (for every
+    controller with ``beliefs``).
+    """
+    space = dict(SEARCH_SPACES[controller])
+    if beliefs or controller in BELIEF_FAMILIES:
+        space.update(belief_space(scenario, control_period))
+    return space
+
+
+def default_point(controller: str, space: Mapping[str, Searched] | None = None) -> dict[str, Any]:
+    """The controller's default value of each option of its search space (a scalar for a gain).
+
+    :param space: the search space (default :data:`SEARCH_SPACES` of the controller).
+    """
+    import baselines
+
+    declared = baselines.policy_class(controller).declared_options
     point: dict[str, Any] = {}
-    for name, searched in SEARCH_SPACES[controller].items():
+    for name, searched in (SEARCH_SPACES[controller] if space is None else space).items():
         value = declared[name].default
         value = value[0] if isinstance(value, tuple) else value
         if searched.when is None or point.get(searched.when[0]) in searched.when[1]:
@@ -294,6 +361,7 @@ def run_study(
     concurrency: int = 1,
     seed: int = 0,
     verbose: int = 1,
+    beliefs: bool = False,
 ) -> TuningRecord:
     """Run (or resume) the study of ``controller`` on ``scenario`` and write its tuned options.
 
@@ -310,6 +378,8 @@ def run_study(
         before it suggests the next trial).
     :param seed: the sampler's seed.
     :param verbose: Tune's verbosity (0 silent, 1 the progress table).
+    :param beliefs: search the belief options within the preset's ranges (:func:`belief_space`)
+        for this controller too (always for :data:`BELIEF_FAMILIES`).
     :raises ValueError: see :func:`check_study`; no feasible trial.
     """
     from ray import tune
@@ -321,7 +391,9 @@ def run_study(
     if resume and (path / "trials.csv").is_file() and record_path.is_file():
         return read_record(record_path)  # the study had finished: its table is written last
     env_kwargs = dict(env_kwargs or {})
-    default = default_point(controller)
+    control_period = MecanumTrackVectorEnv(num_envs=1, scenario=scenario, **env_kwargs).control_period
+    space = search_space(controller, scenario, control_period, beliefs)
+    default = default_point(controller, space)
     reference = validation_metrics(controller, {}, scenario, seeds, env_kwargs)
     trainable = tune.with_parameters(
         _trial,
@@ -337,7 +409,7 @@ def run_study(
         tuner = tune.Tuner(
             trainable,
             tune_config=tune.TuneConfig(
-                search_alg=_constrained_search(partial(_suggest, SEARCH_SPACES[controller]), default, seed),
+                search_alg=_constrained_search(partial(_suggest, space), default, seed),
                 num_samples=trials,
                 max_concurrent_trials=concurrency,
                 reuse_actors=True,
@@ -354,12 +426,12 @@ def run_study(
             rows.append({"error": error, **(result.config or {}), **(result.metrics or {})})
     if len(rows) < trials:
         raise KeyboardInterrupt(f"the study {name} stopped before its end; continue it with --resume")
-    _write_trials(path / "trials.csv", rows, list(SEARCH_SPACES[controller]))
+    _write_trials(path / "trials.csv", rows, list(space))
     feasible = [row for row in rows if row.get("feasible") and not row["error"]]
     if not feasible:
         raise ValueError(f"no feasible trial in the study {name} (see {path / 'trials.csv'})")
     best = min(feasible, key=lambda row: (row["settled_rmse"], row["objective"]))
-    options = {key: best[key] for key in SEARCH_SPACES[controller] if key in best}
+    options = {key: best[key] for key in space if key in best}
     record = TuningRecord(
         controller=controller,
         scenario=scenario,
@@ -413,6 +485,12 @@ def main(argv: list[str] | None = None) -> int:
         "--resume", action="store_true", help="continue the studies in --study-dir (start those not there)"
     )
     parser.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    parser.add_argument(
+        "--beliefs",
+        action="store_true",
+        help=f"search the belief options within the preset's ranges for every controller "
+        f"(always for {', '.join(BELIEF_FAMILIES)})",
+    )
     args = parser.parse_args(argv)
     try:
         require_extra("sweep", parser.prog, TUNE_MODULES)
@@ -432,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
                 record = run_study(
                     controller, scenario, trials=args.trials, seeds=seeds, out=args.out,
                     study_dir=args.study_dir, resume=args.resume, concurrency=args.concurrency,
-                    seed=args.seed,
+                    seed=args.seed, beliefs=args.beliefs,
                 )  # fmt: skip
                 print(
                     f"{controller} on {scenario}: validation settled_rmse "
