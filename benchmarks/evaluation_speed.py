@@ -20,7 +20,7 @@ SCENARIO = "paper"
 def evaluate_controllers(num_seeds: int) -> dict[str, dict[str, float]]:
     """Seconds and mean position RMSE (m) of each controller over seeds ``0 .. num_seeds - 1``."""
     out = {}
-    for name in baselines.CONTROLLERS:
+    for name in baselines.PAPER_CONTROLLERS:
         start = time.perf_counter()
         result = evaluate(partial(baselines.make, name), SCENARIO, range(num_seeds))
         out[name] = {
@@ -34,7 +34,7 @@ def evaluation(report: Report, num_seeds: int, repeats: int, fresh_repeats: int)
     """In-process timings per controller, and fresh-process end-to-end timings against 10 s."""
     evaluate_controllers(1)  # compiles or loads the kernel and warms every controller up
     runs = [evaluate_controllers(num_seeds) for _ in range(repeats)]
-    for name in baselines.CONTROLLERS:
+    for name in baselines.PAPER_CONTROLLERS:
         seconds = Sample(tuple(run[name]["seconds"] for run in runs))
         report.line(
             f"{name} on {SCENARIO}, {num_seeds} seeds (in process)",

@@ -28,6 +28,7 @@ import stable_baselines3 as sb3
 import torch
 
 from benchmarks import (
+    comparator_speed,
     controller_calls,
     env_throughput,
     evaluation_speed,
@@ -54,6 +55,7 @@ class Settings:
     :param memory_sizes: robots of the memory runs.
     :param eval_repeats: in-process repetitions of the evaluation.
     :param eval_fresh_repeats: fresh-process repetitions of the evaluation.
+    :param comparator_repeats: repetitions of the comparators' evaluations.
     :param ppo_n_steps: PPO rollout length per env.
     :param ppo_rollouts: PPO rollouts per run.
     :param ppo_rounds: parts in which the two PPO runs alternate.
@@ -71,6 +73,7 @@ class Settings:
     memory_sizes: tuple[int, ...]
     eval_repeats: int
     eval_fresh_repeats: int
+    comparator_repeats: int
     ppo_n_steps: int
     ppo_rollouts: int
     ppo_rounds: int
@@ -89,6 +92,7 @@ FULL = Settings(
     memory_sizes=(1024, 4096, 16384, 65536),
     eval_repeats=5,
     eval_fresh_repeats=3,
+    comparator_repeats=2,
     ppo_n_steps=64,
     ppo_rollouts=120,
     ppo_rounds=6,
@@ -106,6 +110,7 @@ QUICK = Settings(
     memory_sizes=(1024, 4096, 16384),
     eval_repeats=2,
     eval_fresh_repeats=1,
+    comparator_repeats=1,
     ppo_n_steps=64,
     ppo_rollouts=8,
     ppo_rounds=2,
@@ -122,6 +127,7 @@ TARGETS = (
     "randomized_s2r vs randomized at N = 16384 >= 0.6x",
     "slippery at N = 16384 >= 0.5M env-steps/s",
     "evaluation of 3 controllers x 100 seeds <= 10 s end to end",
+    "tuned MPC x 100 randomized_s2r episodes <= 50x the tuned SMC's",
     "residual rollout at 64 envs >= 20x DummyVecEnv",
     "residual PPO end to end >= 3x today's path",
 )
@@ -153,6 +159,7 @@ def main(argv: list[str] | None = None) -> None:
         "startup": lambda r, s: startup.startup(r, s.process_repeats, s.compile_repeats),
         "memory": lambda r, s: memory.memory(r, s.memory_sizes),
         "evaluation": lambda r, s: evaluation_speed.evaluation(r, 100, s.eval_repeats, s.eval_fresh_repeats),
+        "comparators": lambda r, s: comparator_speed.comparator_speed(r, s.comparator_repeats),
         "sb3": lambda r, s: sb3_throughput.sb3_throughput(r, s.ppo_n_steps, s.ppo_rollouts, s.ppo_rounds),
         "controllers": lambda r, s: controller_calls.controller_calls(r, s.repeats, s.seconds),
         "residual": lambda r, s: residual_throughput.residual_rollout(
@@ -175,6 +182,7 @@ def main(argv: list[str] | None = None) -> None:
         "startup": "Start-up",
         "memory": "Memory (peak RSS, one process per N)",
         "evaluation": "Batched evaluation",
+        "comparators": "The comparators' cost: tuned MPC and ADRC against the tuned SMC on randomized_s2r",
         "sb3": "SB3 PPO throughput (torch threads = 1)",
         "controllers": "Scripted controllers: one predict call",
         "residual": "Residual rollouts: random residuals on NNASMC",

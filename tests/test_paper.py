@@ -47,7 +47,7 @@ def table_ranks(table: str) -> dict[str, dict[str, int]]:
 
 @pytest.mark.slow
 def test_the_paper_table_reports_the_ranking_recomputed_from_single_envs() -> None:
-    recomputed = {controller: single_env_metrics(controller) for controller in baselines.CONTROLLERS}
+    recomputed = {controller: single_env_metrics(controller) for controller in baselines.PAPER_CONTROLLERS}
     expected: dict[str, dict[str, int]] = {}
     for name in PAPER_METRICS:
         values = {c: m[name] for c, m in recomputed.items()}
@@ -86,7 +86,7 @@ def test_mecanum_paper_writes_the_figures_and_metrics(
         assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 10_000, name
     written = json.loads((tmp_path / "metrics.json").read_text())
     expected = paper_metrics(run_paper({"duration": duration}))
-    assert list(written) == list(baselines.CONTROLLERS)
+    assert list(written) == list(baselines.PAPER_CONTROLLERS)
     for controller, values in expected.items():
         assert set(written[controller]) == set(METRICS)
         for name, value in values.items():

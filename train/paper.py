@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines import CONTROLLERS
+from baselines import PAPER_CONTROLLERS
 from mecanum_gym.evaluation import EvaluationResult
 from mecanum_gym.interface import split_kwargs
 from mecanum_gym.metrics import DEFAULT_SETTLE_TIME, METRICS, inferred_disturbance_window, position_errors
@@ -104,7 +104,7 @@ _COLORS = {"pid": "tab:blue", "smc": "tab:orange", "nnasmc": "tab:green"}
 
 def run_paper(
     env_kwargs: Mapping[str, Any] | None = None,
-    controllers: Sequence[str] = CONTROLLERS,
+    controllers: Sequence[str] = PAPER_CONTROLLERS,
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
     scenario: str = "paper",
@@ -423,7 +423,7 @@ def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") 
 def run_robustness(
     seeds: Mapping[str, int] = ROBUSTNESS_SEEDS,
     env_kwargs: Mapping[str, Any] | None = None,
-    controllers: Sequence[str] = CONTROLLERS,
+    controllers: Sequence[str] = PAPER_CONTROLLERS,
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
 ) -> Results:

@@ -4,7 +4,8 @@ r"""The tuned controllers against their defaults on held-out test seeds, and the
 
     python -m train.tuning_report --scenario paper randomized --seeds 10000-10099 [--out results/tuned]
 
-For every scenario and controller, runs the default options and the tuned ones
+For every scenario and controller (ADRC and MPC where every scenario has a study of them), runs
+the default options and the tuned ones
 (``train/configs/tuned/<controller>_<scenario>.yaml``) on the same seeds with
 :func:`mecanum_gym.evaluation.evaluate` and prints one Markdown row: the mean ``settled_rmse``,
 ``control_energy`` and ``chattering`` of each (default -> tuned) and whether the pair is the
@@ -22,7 +23,7 @@ from mecanum_gym.scenarios import PRESETS
 from train.evaluate import parse_seeds
 from train.policies import evaluate_all, resolve_policy
 from train.reporting import Results, write_episodes_csv, write_summary_json
-from train.tuned import best_of_family
+from train.tuned import best_of_family, tuned_paths
 
 __all__ = ["main", "report_table"]
 
@@ -72,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("results/tuned"), help="output directory")
     args = parser.parse_args(argv)
-    controllers = list(CONTROLLERS)
+    # The paper's three have a record everywhere (best_of_family checks); ADRC and MPC where tuned.
+    controllers = [c for c in CONTROLLERS if all(tuned_paths(c, s)[1].is_file() for s in args.scenario)]
     try:
         unknown = [name for name in args.scenario if name not in PRESETS]
         if unknown:
