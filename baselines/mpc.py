@@ -23,11 +23,15 @@ What the prediction includes:
   the whole horizon, and the effort is measured from the steady torque that holds the reference
   against them.
 
-Each robot has its own OSQP problem (set up at its episode's start, updated in place each step,
-warm-started from the shifted plan). A solve that does not end ``solved`` keeps the previous plan
-shifted by one period (its last command repeated), clipped to the limit; :attr:`MPCPolicy.solver_failures`
-counts them. The first move is applied; ``anti_windup`` holds the angle error and the outer
-integral of a row whose first move is at the limit.
+The QP's Hessian is positive definite and constant, so its unconstrained minimiser ``-H^-1 q`` is
+one product for every robot at once; where it is within the torque limit it is the QP's solution
+(the KKT conditions hold with zero multipliers). Where it is not, a bound is active and OSQP
+solves the robot's QP: each robot has its own problem (set up when it first needs one in an
+episode, updated in place, warm-started from the shifted plan). A solve that does not end
+``solved`` keeps the previous plan shifted by one period (its last command repeated), clipped to
+the limit; :attr:`MPCPolicy.solver_failures` counts them, :attr:`MPCPolicy.solves` counts OSQP's
+solves. The first move is applied; ``anti_windup`` holds the angle error and the outer integral
+of a row whose first move is at the limit.
 
 Defaults: ``horizon = 10`` (0.1 s); ``angle_weight = 12^4``, ``speed_weight = 2 * 12^2``: the
 LQR of a wheel's double integrator with these weights and the unit effort weight has its poles at
@@ -44,6 +48,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.batch import apply_matrix
 from baselines.observer import DisturbanceObserver, kalman_gains
 from baselines.options import Option, count, number
 from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
@@ -137,8 +142,10 @@ class MPCPolicy(ScriptedPolicy):
         self.memory.declare("wheel_angle_error", (4,))
         self.memory.declare("mpc_plan", (n, 4))
         self.memory.declare("mpc_dual", (n, 4))
-        #: How many solves did not end ``solved`` (each replaced by the shifted previous plan).
+        #: How many OSQP solves did not end ``solved`` (each replaced by the shifted previous plan).
         self.solver_failures = 0
+        #: How many QPs OSQP solved (those whose unconstrained minimiser left the bounds).
+        self.solves = 0
         self._solvers: list[Any] = []
 
     def __getstate__(self) -> dict[str, Any]:
@@ -214,20 +221,32 @@ class MPCPolicy(ScriptedPolicy):
         return torque
 
     def _solve(self, linear: NDArray[np.float64]) -> None:
-        """Solve every row's QP for its linear term; a failed solve keeps the shifted previous plan."""
+        """Every row's plan: the unconstrained minimiser, or OSQP's solution where a bound is active.
+
+        A failed OSQP solve keeps the shifted previous plan.
+        """
         batch = linear.shape[0]
         plans, duals = self.memory["mpc_plan"], self.memory["mpc_dual"]
         starts = self.predictor.memory["predictor_steps"] == 0.0
         if len(self._solvers) != batch:
             self._solvers = [None] * batch
         limit = self.context.torque_limit
+        free = apply_matrix(self.problem.unconstrained, linear)
+        inside = np.abs(free).max(axis=-1) <= limit
+        plans[inside] = free[inside].reshape(-1, *plans.shape[1:])
+        duals[inside] = 0.0
         solved = int(self._osqp.SolverStatus.OSQP_SOLVED)
         for i in range(batch):
-            if self._solvers[i] is None or starts[i]:
+            if starts[i]:
+                self._solvers[i] = None  # a new episode: a fresh problem when it needs one
+            if inside[i]:
+                continue
+            if self._solvers[i] is None:
                 self._solvers[i] = self._solver()
             shifted = np.concatenate((plans[i, 1:], plans[i, -1:]))
             shifted_dual = np.concatenate((duals[i, 1:], duals[i, -1:]))
             solver = self._solvers[i]
+            self.solves += 1
             try:
                 solver.update(q=linear[i])
                 solver.warm_start(x=shifted.ravel(), y=shifted_dual.ravel())

@@ -21,7 +21,9 @@ r(t_i + dt / 2) - w_i``, and the terminal deviation ``x_N = (e_N, qdot_N - r_N, 
 weighed by the solution ``P`` of the discrete algebraic Riccati equation of ``(A, B, diag(Q_e, Q_v,
 0), R)``, so that without active constraints the plan is the infinite-horizon LQR's. Everything is
 linear in ``U`` and in ``z = (s_0, r_0, a, w_0 .. w_N-1)``; the cost is ``U^T H U / 2 + (G z)^T U``
-plus a constant, ``H`` and ``G`` built once by stepping the recursion with unit inputs.
+plus a constant, ``H`` and ``G`` built once by stepping the recursion with unit inputs. ``H`` is
+positive definite, so where ``-H^-1 G z`` is within the bounds it is the solution (the KKT
+conditions hold with zero multipliers).
 """
 
 from __future__ import annotations
@@ -77,6 +79,8 @@ class WheelSpeedQP:
         self.hessian = 2.0 * (gamma.T @ weights @ gamma + effort)
         #: ``G`` (4N x (20 + 4N)): the linear term is ``G z``.
         self.linear = 2.0 * (gamma.T @ weights @ zs - effort @ zu)
+        #: ``-H^-1`` (4N x 4N): the plan ``-H^-1 G z`` is the QP's solution when it is within the bounds.
+        self.unconstrained = np.asarray(-np.linalg.inv(self.hessian), dtype=np.float64)
 
     def _split(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
         n = self.horizon

@@ -127,7 +127,12 @@ def test_the_first_move_is_the_direct_solution_without_active_bounds(tau: float,
     assert np.abs(direct).max() < LIMIT
     np.testing.assert_allclose(policy.plan[0], direct, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(action, np.float32(direct[0] / LIMIT), rtol=1e-5, atol=1e-6)
-    assert policy.solver_failures == 0
+    assert policy.solver_failures == 0 and policy.solves == 0  # inside the bounds: no OSQP solve
+    # OSQP on the same problem finds the same plan.
+    linear = -policy.problem.hessian @ policy.plan[0].ravel()
+    solver = policy._solver()
+    solver.update(q=linear)
+    np.testing.assert_allclose(solver.solve(raise_error=False).x, direct.ravel(), rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.parametrize("tau", [0.0, 0.02])

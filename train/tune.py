@@ -5,6 +5,7 @@ r"""``mecanum-tune``: tune a scripted controller's options on a scenario with Op
     mecanum-tune --controller pid smc nnasmc --scenario paper randomized [--trials 40]
                  [--validation-seeds 30000-30031] [--out train/configs/tuned]
                  [--study-dir results/tune] [--address ADDR] [--resume] [--beliefs]
+                 [--constraint-reference smc:tuned]
 
 Each (controller, scenario) pair is one study of ``--trials`` trials, the same budget for every
 controller. A trial builds the controller with the options Optuna suggests (the search space of
@@ -20,6 +21,9 @@ constrained TPE (``Trial.set_constraint``), not into the objective as a penalty.
 first trial is the default options, which are feasible by definition, and the tuned options are
 the feasible trial with the lowest ``settled_rmse``: a tuned controller is never worse than its
 default on the validation seeds, and never uses more energy or chatters more.
+``--constraint-reference POLICY`` bounds the energy and chattering by another policy's validation
+figures instead (e.g. ``smc:tuned``: a comparator at the tuned SMC's effort; the first trial may
+then be infeasible); the record keeps the controller's own default's figures.
 
 Seeds: validation seeds (tuning and best-of-family selection) are 30000 and up, disjoint from the
 held-out test seeds (10000-10099) on which the README reports and from the training-time
@@ -362,6 +366,7 @@ def run_study(
     seed: int = 0,
     verbose: int = 1,
     beliefs: bool = False,
+    constraint_reference: str | None = None,
 ) -> TuningRecord:
     """Run (or resume) the study of ``controller`` on ``scenario`` and write its tuned options.
 
@@ -380,7 +385,9 @@ def run_study(
     :param verbose: Tune's verbosity (0 silent, 1 the progress table).
     :param beliefs: search the belief options within the preset's ranges (:func:`belief_space`)
         for this controller too (always for :data:`BELIEF_FAMILIES`).
-    :raises ValueError: see :func:`check_study`; no feasible trial.
+    :param constraint_reference: a policy name of ``mecanum-eval`` (e.g. ``"smc:tuned"``) whose
+        validation energy and chattering bound the trials' instead of the controller's defaults.
+    :raises ValueError: see :func:`check_study`; no feasible trial; an unknown reference.
     """
     from ray import tune
 
@@ -394,7 +401,15 @@ def run_study(
     control_period = MecanumTrackVectorEnv(num_envs=1, scenario=scenario, **env_kwargs).control_period
     space = search_space(controller, scenario, control_period, beliefs)
     default = default_point(controller, space)
-    reference = validation_metrics(controller, {}, scenario, seeds, env_kwargs)
+    default_metrics = validation_metrics(controller, {}, scenario, seeds, env_kwargs)
+    reference, objective = default_metrics, OBJECTIVE
+    if constraint_reference is not None:
+        from train.policies import resolve_policy
+
+        factory = resolve_policy(constraint_reference).factory
+        summary = evaluate(factory, scenario, seeds, env_kwargs).summary
+        reference = {metric: summary[metric]["mean"] for metric in REPORTED_METRICS}
+        objective = OBJECTIVE.replace("the default options'", f"{constraint_reference}'s")
     trainable = tune.with_parameters(
         _trial,
         controller=controller,
@@ -437,8 +452,8 @@ def run_study(
         scenario=scenario,
         trials=trials,
         validation_seeds=list(seeds),
-        objective=OBJECTIVE,
-        default=dict(reference),
+        objective=objective,
+        default=dict(default_metrics),
         tuned={name: float(best[name]) for name in REPORTED_METRICS},
         options=options,
     )
@@ -486,6 +501,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
     parser.add_argument(
+        "--constraint-reference",
+        help="a policy (e.g. smc:tuned) whose validation energy and chattering bound the trials' "
+        "(default: the controller's defaults')",
+    )
+    parser.add_argument(
         "--beliefs",
         action="store_true",
         help=f"search the belief options within the preset's ranges for every controller "
@@ -510,7 +530,7 @@ def main(argv: list[str] | None = None) -> int:
                 record = run_study(
                     controller, scenario, trials=args.trials, seeds=seeds, out=args.out,
                     study_dir=args.study_dir, resume=args.resume, concurrency=args.concurrency,
-                    seed=args.seed, beliefs=args.beliefs,
+                    seed=args.seed, beliefs=args.beliefs, constraint_reference=args.constraint_reference,
                 )  # fmt: skip
                 print(
                     f"{controller} on {scenario}: validation settled_rmse "
