@@ -154,6 +154,7 @@ SEARCH_SPACES: dict[str, dict[str, Searched]] = {
         "angle_weight": Searched(12.0**4 / 16.0, 12.0**4 * 16.0, log=True),
         "speed_weight": Searched(36.0, 2304.0, log=True),
         "disturbance_noise": Searched(0.1, 10.0, log=True),
+        "speed_noise": Searched(0.01, 2.0, log=True),
         "horizon": Searched(choices=(5, 10, 20)),
         **_OUTER_LOOP,
     },
