@@ -44,6 +44,7 @@ from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from baselines.predictor import BELIEF_OPTIONS, MODEL_BELIEF_OPTIONS
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.specs import real
 
 __all__ = ["ADRCPolicy"]
@@ -92,7 +93,7 @@ class ADRCPolicy(ScriptedPolicy):
         )
         wc = self.options["controller_bandwidth"]
         self.kp, self.kd = wc * wc, 2.0 * wc
-        self.memory.declare("wheel_angle_error", (4,))
+        self.memory.declare("wheel_angle_error", (NUM_WHEELS,))
 
     @property
     def disturbance(self) -> NDArray[np.float64]:

@@ -55,6 +55,7 @@ from baselines.outer_loop import OUTER_LOOP_OPTIONS, KinematicOuterLoop
 from baselines.policy import ANTI_WINDUP_OPTION, ScriptedPolicy
 from baselines.predictor import BELIEF_OPTIONS, MODEL_BELIEF_OPTIONS
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.specs import real, whole
 
 __all__ = ["OSQP_SETTINGS", "MPCPolicy"]
@@ -140,9 +141,9 @@ class MPCPolicy(ScriptedPolicy):
             self.memory,
         )
         n = self.options["horizon"]
-        self.memory.declare("wheel_angle_error", (4,))
-        self.memory.declare("mpc_plan", (n, 4))
-        self.memory.declare("mpc_dual", (n, 4))
+        self.memory.declare("wheel_angle_error", (NUM_WHEELS,))
+        self.memory.declare("mpc_plan", (n, NUM_WHEELS))
+        self.memory.declare("mpc_dual", (n, NUM_WHEELS))
         #: How many OSQP solves did not end ``solved`` (each replaced by the shifted previous plan).
         self.solver_failures = 0
         #: How many QPs OSQP solved (those whose unconstrained minimiser left the bounds).
@@ -172,7 +173,7 @@ class MPCPolicy(ScriptedPolicy):
     def _solver(self) -> Any:
         from scipy import sparse
 
-        size = 4 * self.options["horizon"]
+        size = NUM_WHEELS * self.options["horizon"]
         limit = np.full(size, self.context.torque_limit)
         solver = self._osqp.OSQP()
         solver.setup(

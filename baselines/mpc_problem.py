@@ -32,9 +32,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import apply_matrix
-from baselines.nominal_model import WheelModel
+from baselines.nominal_model import WheelModel, block, blocks
+from mecanum_gym.physics.layout import NUM_WHEELS
 
 __all__ = ["WheelSpeedQP"]
+
+#: The size of the prediction's state ``s = (e, qdot, u)``: three wheel blocks.
+_STATE_SIZE = 3 * NUM_WHEELS
 
 
 class WheelSpeedQP:
@@ -52,28 +56,29 @@ class WheelSpeedQP:
         self.horizon = horizon
         self.dt = model.dt
         t = model.transition
-        eye = np.eye(4)
-        a = np.zeros((12, 12))
-        a[0:4, 0:4] = eye
-        a[0:4, 4:12] = -t[0:4, 0:8]
-        a[4:12, 4:12] = t[4:12, 0:8]
-        b = np.vstack((-t[0:4, 8:12], t[4:12, 8:12]))
-        e = np.vstack((-t[0:4, 12:16], t[4:12, 12:16]))
+        eye = np.eye(NUM_WHEELS)
+        a = np.zeros((_STATE_SIZE, _STATE_SIZE))
+        a[block(0), block(0)] = eye
+        a[block(0), blocks(1, 3)] = -t[block(0), blocks(0, 2)]
+        a[blocks(1, 3), blocks(1, 3)] = t[blocks(1, 3), blocks(0, 2)]
+        b = np.vstack((-t[block(0), block(2)], t[blocks(1, 3), block(2)]))
+        e = np.vstack((-t[block(0), block(3)], t[blocks(1, 3), block(3)]))
         self.a, self.b, self.e = a, b, e
         self.inertia = model.inertia
         self.damping = model.damping
         minv = model.inverse_inertia
         self.effort = minv.T @ minv
-        self.stage = np.diag([angle_weight] * 4 + [speed_weight] * 4 + [0.0] * 4)
+        self.stage = np.diag([angle_weight] * NUM_WHEELS + [speed_weight] * NUM_WHEELS + [0.0] * NUM_WHEELS)
         self.terminal = solve_discrete_are(a, b, self.stage, self.effort)
         n = horizon
-        inputs = 20 + 4 * n  # z = (s_0, r_0, a, w_0 .. w_{N-1})
-        gamma = np.stack([self._deviations(np.zeros(inputs), u) for u in np.eye(4 * n)], axis=1)
-        zs = np.stack([self._deviations(z, np.zeros(4 * n)) for z in np.eye(inputs)], axis=1)
+        inputs = (5 + n) * NUM_WHEELS  # z = (s_0, r_0, a, w_0 .. w_{N-1})
+        gamma = np.stack([self._deviations(np.zeros(inputs), u) for u in np.eye(NUM_WHEELS * n)], axis=1)
+        zs = np.stack([self._deviations(z, np.zeros(NUM_WHEELS * n)) for z in np.eye(inputs)], axis=1)
         zu = np.stack([self._steady(z) for z in np.eye(inputs)], axis=1)
-        weights = np.zeros((12 * n, 12 * n))
+        weights = np.zeros((_STATE_SIZE * n, _STATE_SIZE * n))
         for i in range(n):
-            weights[12 * i : 12 * i + 12, 12 * i : 12 * i + 12] = self.terminal if i == n - 1 else self.stage
+            rows = blocks(3 * i, 3 * i + 3)  # the deviation at step i + 1
+            weights[rows, rows] = self.terminal if i == n - 1 else self.stage
         effort = np.kron(np.eye(n), self.effort)
         #: ``H`` (4N x 4N), the Hessian of the cost in ``U``.
         self.hessian = 2.0 * (gamma.T @ weights @ gamma + effort)
@@ -84,7 +89,7 @@ class WheelSpeedQP:
 
     def _split(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
         n = self.horizon
-        return z[0:12], z[12:16], z[16:20], z[20:].reshape(n, 4)
+        return z[blocks(0, 3)], z[block(3)], z[block(4)], z[blocks(5, 5 + n)].reshape(n, NUM_WHEELS)
 
     def _steady(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """``U_ss``, stacked, from ``z``."""
@@ -95,15 +100,17 @@ class WheelSpeedQP:
     def _deviations(self, z: NDArray[np.float64], plan: NDArray[np.float64]) -> NDArray[np.float64]:
         """The predicted deviations ``(e_i, qdot_i - r_i, u_i - U_ss,i-1)``, ``i = 1 .. N``, stacked."""
         s, r0, acc, w = self._split(z)
-        steady = self._steady(z).reshape(self.horizon, 4)
-        plan = plan.reshape(self.horizon, 4)
+        steady = self._steady(z).reshape(self.horizon, NUM_WHEELS)
+        plan = plan.reshape(self.horizon, NUM_WHEELS)
         dt = self.dt
         out = []
         for i in range(self.horizon):
-            drift = np.zeros(12)
-            drift[0:4] = dt * r0 + dt * dt * (i + 0.5) * acc
+            drift = np.zeros(_STATE_SIZE)
+            drift[block(0)] = dt * r0 + dt * dt * (i + 0.5) * acc
             s = self.a @ s + self.b @ plan[i] + self.e @ w[i] + drift
-            out.append(np.concatenate((s[0:4], s[4:8] - r0 - (i + 1) * dt * acc, s[8:12] - steady[i])))
+            out.append(
+                np.concatenate((s[block(0)], s[block(1)] - r0 - (i + 1) * dt * acc, s[block(2)] - steady[i]))
+            )
         return np.concatenate(out)
 
     def linear_term(

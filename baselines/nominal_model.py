@@ -25,12 +25,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import apply_matrix
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.scenario.robot import RobotParams, inertia_matrix
 
-__all__ = ["Period", "WheelModel", "expm"]
+__all__ = ["Period", "WheelModel", "block", "blocks", "expm"]
 
 #: Terms of the Taylor series of :func:`expm` after scaling the matrix's norm below 1/2.
 _TAYLOR_TERMS = 18
+
+
+def blocks(start: int, stop: int) -> slice:
+    """The rows (or columns) of the wheel blocks ``start`` to ``stop - 1`` of a block matrix.
+
+    Each block is ``NUM_WHEELS`` wide, one entry a wheel: ``blocks(1, 3)`` is ``slice(4, 12)``.
+    """
+    return slice(start * NUM_WHEELS, stop * NUM_WHEELS)
+
+
+def block(index: int) -> slice:
+    """The rows (or columns) of the wheel block ``index`` of a block matrix: ``blocks(index, index + 1)``."""
+    return blocks(index, index + 1)
 
 
 def expm(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -97,8 +111,8 @@ class WheelModel:
         self.inertia = inertia_matrix(robot)
         self.inverse_inertia = np.linalg.inv(self.inertia)
         self.damping = robot.friction
-        # Continuous state (q, qdot, u, U dt), inputs (u_c, w): 16 + 8 columns.
-        eye, zero = np.eye(4), np.zeros((4, 4))
+        # Continuous state (q, qdot, u, U dt), inputs (u_c, w): 4 + 2 wheel blocks of columns.
+        eye, zero = np.eye(NUM_WHEELS), np.zeros((NUM_WHEELS, NUM_WHEELS))
         minv = self.inverse_inertia
         lag = time_constant > 0.0
         rate = 1.0 / time_constant if lag else 0.0
@@ -118,19 +132,20 @@ class WheelModel:
                 [zero if lag else eye, zero],
             ]
         )
-        augmented = np.zeros((24, 24))
-        augmented[:16, :16] = a
-        augmented[:16, 16:] = b
-        transition = np.zeros((24, 16))
-        for rows, h in ((slice(0, 16), control_period), (slice(16, 24), 0.5 * control_period)):
+        augmented = np.zeros((6 * NUM_WHEELS, 6 * NUM_WHEELS))
+        augmented[blocks(0, 4), blocks(0, 4)] = a
+        augmented[blocks(0, 4), blocks(4, 6)] = b
+        # Output blocks (dq, qdot', u', U, dq_h, qdot_h), input blocks (qdot, u, u_c, w).
+        transition = np.zeros((6 * NUM_WHEELS, 4 * NUM_WHEELS))
+        for rows, h in ((blocks(0, 4), control_period), (blocks(4, 6), 0.5 * control_period)):
             phi = expm(augmented * h)
             # Outputs from the inputs (qdot, u, u_c, w); the angles and the impulse start at 0.
-            out = np.concatenate((phi[:16, 4:12], phi[:16, 16:]), axis=1)
+            out = np.concatenate((phi[blocks(0, 4), blocks(1, 3)], phi[blocks(0, 4), blocks(4, 6)]), axis=1)
             transition[rows] = out[: rows.stop - rows.start]
-        transition[12:16] /= control_period
+        transition[block(3)] /= control_period
         if not lag:
-            transition[8:12] = 0.0
-            transition[8:12, 8:12] = eye  # the motor torque is the command
+            transition[block(2)] = 0.0
+            transition[block(2), block(2)] = eye  # the motor torque is the command
         #: ``T``: the outputs of :class:`Period` from the inputs ``(qdot, u, u_c, w)``, 24 x 16.
         self.transition = transition
 
@@ -162,4 +177,4 @@ class WheelModel:
         """
         inputs = np.concatenate((speeds, motor, command, torque + self.dry_friction(speeds)), axis=-1)
         out = apply_matrix(self.transition, inputs)
-        return Period(*(out[:, i : i + 4] for i in range(0, 24, 4)))
+        return Period(*(out[:, block(i)] for i in range(len(Period._fields))))

@@ -27,8 +27,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory, apply_matrix
-from baselines.nominal_model import WheelModel
+from baselines.nominal_model import WheelModel, block
 from baselines.predictor import SmithPredictor
+from mecanum_gym.physics.layout import NUM_WHEELS
 
 __all__ = ["DisturbanceObserver", "bandwidth_gains", "kalman_gains"]
 
@@ -50,7 +51,7 @@ def bandwidth_gains(
     beta = math.exp(-bandwidth * control_period)
     l1 = 1.0 - beta * beta
     l2 = (1.0 - beta) ** 2 / control_period
-    return l1 * np.eye(4), l2 * np.asarray(inertia, dtype=np.float64)
+    return l1 * np.eye(NUM_WHEELS), l2 * np.asarray(inertia, dtype=np.float64)
 
 
 def kalman_gains(
@@ -70,16 +71,17 @@ def kalman_gains(
     from scipy.linalg import solve_discrete_are
 
     transition = model.transition
-    a = np.zeros((8, 8))
-    a[:4, :4] = transition[4:8, 0:4]
-    a[:4, 4:] = transition[4:8, 12:16]
-    a[4:, 4:] = np.eye(4)
-    c = np.hstack((np.eye(4), np.zeros((4, 4))))
-    q = np.diag([0.0] * 4 + [disturbance_noise**2] * 4)
-    r = speed_noise**2 * np.eye(4)
+    # The state (qdot, d): the speeds' response to the speeds and to w, and d held.
+    a = np.zeros((2 * NUM_WHEELS, 2 * NUM_WHEELS))
+    a[block(0), block(0)] = transition[block(1), block(0)]
+    a[block(0), block(1)] = transition[block(1), block(3)]
+    a[block(1), block(1)] = np.eye(NUM_WHEELS)
+    c = np.hstack((np.eye(NUM_WHEELS), np.zeros((NUM_WHEELS, NUM_WHEELS))))
+    q = np.diag([0.0] * NUM_WHEELS + [disturbance_noise**2] * NUM_WHEELS)
+    r = speed_noise**2 * np.eye(NUM_WHEELS)
     covariance = solve_discrete_are(a.T, c.T, q, r)
     gain = covariance @ c.T @ np.linalg.inv(c @ covariance @ c.T + r)
-    return np.asarray(gain[:4], dtype=np.float64), np.asarray(gain[4:], dtype=np.float64)
+    return np.asarray(gain[block(0)], dtype=np.float64), np.asarray(gain[block(1)], dtype=np.float64)
 
 
 class DisturbanceObserver:
@@ -106,8 +108,8 @@ class DisturbanceObserver:
         self.memory = memory
         self._speeds = f"{name}_speeds"
         self._disturbance = f"{name}_disturbance"
-        memory.declare(self._speeds, (4,))
-        memory.declare(self._disturbance, (4,))
+        memory.declare(self._speeds, (NUM_WHEELS,))
+        memory.declare(self._disturbance, (NUM_WHEELS,))
 
     @property
     def speeds(self) -> NDArray[np.float64]:

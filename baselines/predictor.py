@@ -41,9 +41,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.batch import BatchMemory, apply_matrix
-from baselines.nominal_model import WheelModel
+from baselines.nominal_model import WheelModel, block
 from baselines.options import Option
 from mecanum_gym.envs.observation import DecodedObservation
+from mecanum_gym.physics.layout import NUM_WHEELS
 from mecanum_gym.scenario.robot import RobotParams, forward_kinematics_matrix
 from mecanum_gym.specs import real
 
@@ -115,17 +116,17 @@ class SmithPredictor:
         self.forward = forward_kinematics_matrix(robot)
         #: ``G_w^-1``: the torque held over a period from the change of the wheel speeds it makes.
         self.torque_from_speeds = np.asarray(
-            np.linalg.inv(self.model.transition[4:8, 12:16]), dtype=np.float64
+            np.linalg.inv(self.model.transition[block(1), block(3)]), dtype=np.float64
         )
         filter_time = options.get("predictor_filter", 0.0)
         self.filter_gain = control_period / (filter_time + control_period) if filter_time > 0.0 else 0.0
         self.memory = memory
         # commands[:, i] is the command of step k - 1 - i; motor[:, i] the motor torque at step k - i.
-        memory.declare("predictor_commands", (self.latency + self.delay + 1, 4))
-        memory.declare("predictor_motor", (self.latency + 2, 4))
+        memory.declare("predictor_commands", (self.latency + self.delay + 1, NUM_WHEELS))
+        memory.declare("predictor_motor", (self.latency + 2, NUM_WHEELS))
         memory.declare("predictor_steps", ())
-        memory.declare("predictor_previous_speeds", (4,))
-        memory.declare("predictor_disturbance", (4,))
+        memory.declare("predictor_previous_speeds", (NUM_WHEELS,))
+        memory.declare("predictor_disturbance", (NUM_WHEELS,))
         #: ``(B, 4)`` the motor torque believed at the step the last command acts (set by :meth:`predict`).
         self.motor_torque: NDArray[np.float64] | None = None
 
