@@ -66,6 +66,9 @@ nav:
       - PID: controllers/pid.md
       - SMC: controllers/smc.md
       - NNASMC: controllers/nnasmc.md
+      - Delay and beliefs: controllers/beliefs.md
+      - ADRC: controllers/adrc.md
+      - MPC: controllers/mpc.md
       - Tuning: controllers/tuning.md
   - Residual RL: residual-rl.md
   - Evaluation: evaluation.md
@@ -82,6 +85,7 @@ nav:
       - Robustness: results/robustness.md
       - Residual RL on randomized: results/residual-randomized.md
       - Residual RL on randomized_s2r: results/residual-s2r.md
+      - Delay-aware comparators: results/comparators.md
       - Tuning and Pareto: results/tuning.md
       - Performance: results/performance.md
   - Development: development.md

@@ -26,7 +26,8 @@ the outer loop's integral on a saturated row.
 
 Defaults: ``controller_bandwidth = 12 rad/s`` (between the SMC's surface and reaching rates, 10
 and 15 1/s, a factor 3 above the outer loop's 4 1/s), ``observer_bandwidth = 60 rad/s`` (five
-times ``w_c``, ``beta = 0.55`` at 10 ms). The reasons are in ``baselines/README.md``.
+times ``w_c``, ``beta = 0.55`` at 10 ms). The measurements behind them are on the docs page
+Controllers > ADRC.
 """
 
 from __future__ import annotations

@@ -36,8 +36,8 @@ of a row whose first move is at the limit.
 Defaults: ``horizon = 10`` (0.1 s); ``angle_weight = 12^4``, ``speed_weight = 2 * 12^2``: the
 LQR of a wheel's double integrator with these weights and the unit effort weight has its poles at
 ``(s + 12)^2``, the ADRC's ``controller_bandwidth``; ``speed_noise = 0.05 rad/s`` (the
-``randomized`` sensor noise) and ``disturbance_noise = 1 N m``. The measurements are in
-``baselines/README.md``. Needs ``osqp`` (the ``mpc`` extra) and scipy.
+``randomized`` sensor noise) and ``disturbance_noise = 1 N m``. The measurements are on the
+docs page Controllers > MPC. Needs ``osqp`` (the ``mpc`` extra) and scipy.
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ PUBLIC: dict[str, tuple[str, ...]] = {
         "aggregate_metrics", "batch_metrics", "episode_metrics", "evaluate", "make_scenario",
     ),
     "baselines": (
-        "CONTROLLERS", "ControlContext", "NNASMCPolicy", "PIDPolicy", "SMCPolicy", "ScriptedPolicy",
+        "ADRCPolicy", "CONTROLLERS", "ControlContext", "MPCPolicy", "NNASMCPolicy", "PAPER_CONTROLLERS",
+        "PIDPolicy", "SMCPolicy", "ScriptedPolicy",
         "check_options", "control_context", "make",
     ),
     "agents": (

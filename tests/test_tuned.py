@@ -19,7 +19,14 @@ from train.evaluate import main as evaluate_main
 from train.evaluate import resolve_policy
 from train.ray_cluster import check_address
 from train.sweep_results import compare_runs, markdown_comparisons
-from train.tune import SEARCH_SPACES, belief_space, default_point, search_space
+from train.tune import (
+    DEFAULTS_REFERENCE,
+    SEARCH_SPACES,
+    belief_space,
+    default_constraint_reference,
+    default_point,
+    search_space,
+)
 from train.tuned import TuningRecord, best_of_family, read_options, tuned_policy, write_tuned
 
 SHORT = {"duration": 6.0}
@@ -151,6 +158,24 @@ def test_the_best_of_family_is_the_lowest_validation_error_tuned_or_default(tune
     write_tuned(record("adrc", 6e-4, 1e-4, observer_bandwidth=40.0))  # the comparators compete too
     best = best_of_family("paper")
     assert (best.controller, best.options_path) == ("adrc", tuned_dir / "adrc_paper.yaml")
+    best = best_of_family("paper", families=baselines.PAPER_CONTROLLERS)
+    assert (best.controller, best.options_path) == ("smc", None)
+
+
+def test_the_comparators_are_tuned_at_the_effort_of_the_paper_s_best(tuned_dir: Path) -> None:
+    with pytest.raises(ValueError, match="no tuning record of"):
+        default_constraint_reference("mpc", "paper")
+    write_tuned(record("pid", 3e-4, 2e-4, kp=3.0))
+    write_tuned(record("smc", 2e-4, 2e-4, lambda1=20.0))
+    write_tuned(record("nnasmc", 4e-5, 3e-5, gamma=80.0))
+    write_tuned(record("mpc", 1e-5, 1e-5, horizon=5))  # a comparator's record does not bound another
+    assert default_constraint_reference("adrc", "paper") == "nnasmc:tuned"
+    assert default_constraint_reference("mpc", "paper") == "nnasmc:tuned"
+    for controller in baselines.PAPER_CONTROLLERS:
+        assert default_constraint_reference(controller, "paper") == DEFAULTS_REFERENCE
+    write_tuned(record("nnasmc", 4e-5, 4e-5, gamma=80.0))  # its default is as good: the default bounds
+    write_tuned(record("pid", 5e-5, 5e-5, kp=3.0))
+    assert default_constraint_reference("adrc", "paper") == "nnasmc"
 
 
 def test_an_unreachable_or_malformed_cluster_address_is_refused() -> None:

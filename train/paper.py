@@ -14,10 +14,10 @@ one given; seed 0, the scenario has no random part) and writes the paper's figur
 the metrics of :mod:`mecanum_gym.evaluation.metrics`), and prints the table of :func:`paper_table`, with
 each controller's rank on each metric.
 
-``--robustness`` runs the three controllers on the scenarios of :data:`ROBUSTNESS_SEEDS`, 100
-seeds each by default (every seed draws another plant, start or disturbance; the deterministic
-``paper_s2r`` runs once), and writes ``robustness.md`` (the table it prints: means and 95 %
-confidence intervals, failures = early terminations), ``robustness.json``,
+``--robustness`` runs the five controllers (``baselines.CONTROLLERS``, default options) on the
+scenarios of :data:`ROBUSTNESS_SEEDS`, 100 seeds each by default (every seed draws another plant,
+start or disturbance; the deterministic ``paper_s2r`` runs once), and writes ``robustness.md`` (the
+table it prints: means and 95 % confidence intervals, failures = early terminations), ``robustness.json``,
 ``robustness_episodes.csv`` and ``robustness.png`` (:func:`plot_robustness`: the settled RMSE per
 controller and scenario with its confidence interval, log scale).
 """
@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines import PAPER_CONTROLLERS
+from baselines import CONTROLLERS, PAPER_CONTROLLERS
 from mecanum_gym.envs.arguments import split_kwargs
 from mecanum_gym.evaluation.episodes import EvaluationResult
 from mecanum_gym.evaluation.metrics import (
@@ -103,8 +103,10 @@ ROBUSTNESS_SEEDS: dict[str, int] = {
     "randomized_s2r_slip": 100,
 }
 
-_LABELS = {"pid": "PID", "smc": "SMC", "nnasmc": "NNASMC"}
-_COLORS = {"pid": "tab:blue", "smc": "tab:orange", "nnasmc": "tab:green"}
+_LABELS = {"pid": "PID", "smc": "SMC", "nnasmc": "NNASMC", "adrc": "ADRC", "mpc": "MPC"}
+_COLORS = {
+    "pid": "tab:blue", "smc": "tab:orange", "nnasmc": "tab:green", "adrc": "tab:red", "mpc": "tab:purple",
+}  # fmt: skip
 
 
 def run_paper(
@@ -428,7 +430,7 @@ def plot_robustness(results: Results, path: Path, metric: str = "settled_rmse") 
 def run_robustness(
     seeds: Mapping[str, int] = ROBUSTNESS_SEEDS,
     env_kwargs: Mapping[str, Any] | None = None,
-    controllers: Sequence[str] = PAPER_CONTROLLERS,
+    controllers: Sequence[str] = CONTROLLERS,
     *,
     settle_time: float = DEFAULT_SETTLE_TIME,
 ) -> Results:

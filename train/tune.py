@@ -220,7 +220,8 @@ def default_constraint_reference(controller: str, scenario: str) -> str:
         return DEFAULTS_REFERENCE
     from baselines import PAPER_CONTROLLERS
 
-    return best_of_family(scenario, families=PAPER_CONTROLLERS).policy
+    best = best_of_family(scenario, families=PAPER_CONTROLLERS)
+    return best.controller if best.options_path is None else f"{best.controller}:tuned"
 
 
 def search_space(

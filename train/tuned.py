@@ -159,11 +159,6 @@ class BestOfFamily:
     options_path: Path | None
     settled_rmse: float
 
-    @property
-    def policy(self) -> str:
-        """Its name as a ``mecanum-eval`` policy: ``C`` (defaults) or ``C:OPTIONS.yaml``."""
-        return self.controller if self.options_path is None else f"{self.controller}:{self.options_path}"
-
 
 def best_of_family(
     scenario: str, directory: str | Path | None = None, *, families: Sequence[str] | None = None

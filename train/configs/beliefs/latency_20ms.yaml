@@ -1,2 +1,2 @@
-# A controller told of a 20 ms sensor latency (baselines/README.md, beliefs); any controller takes it.
+# A controller told of a 20 ms sensor latency (docs: Controllers > Delay and beliefs); any controller takes it.
 model_latency: 0.02

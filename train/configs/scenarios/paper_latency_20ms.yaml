@@ -1,5 +1,5 @@
-# paper with a pure 20 ms sensor latency (nothing else wrong), for baselines/README.md's section on
-# beliefs: what a correct model_latency gives back.
+# paper with a pure 20 ms sensor latency (nothing else wrong), for the docs page Controllers > Delay
+# and beliefs: what a correct model_latency gives back.
 base: paper
 sensors:
   latency: 0.02
