@@ -3,7 +3,7 @@ r"""``mecanum-pareto``: control energy against settled RMSE, one figure per scen
 ::
 
     mecanum-pareto --scenario paper randomized --seeds 10000-10099 --out results/pareto
-                   [--policy pid smc nnasmc pid:tuned smc:tuned nnasmc:tuned best MODEL.zip]
+                   [--policy pid smc nnasmc adrc mpc pid:tuned ... mpc:tuned best MODEL.zip]
                    [--outer-kp 1.5 2 3 4 6 8 12]
 
 Every policy (any name ``mecanum-eval`` takes) is one point: its mean ``control_energy`` and mean
@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 
+from baselines import CONTROLLERS
 from mecanum_gym.scenario.presets import PRESETS
 from train.cli import MissingExtra, fail, parse_seeds, require_extra
 from train.policies import NamedPolicy, evaluate_all, resolve_policy, scripted_policy
@@ -30,8 +31,9 @@ __all__ = ["DEFAULT_OUTER_KP", "DEFAULT_POLICIES", "front_policies", "main", "pl
 #: The outer-loop gains of the classical front, 1/s (the default is 4).
 DEFAULT_OUTER_KP = (1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 
-#: The policies of the figure unless ``--policy`` says otherwise.
-DEFAULT_POLICIES = ("pid", "smc", "nnasmc", "pid:tuned", "smc:tuned", "nnasmc:tuned")
+#: The policies of the figure unless ``--policy`` says otherwise: every controller, at its defaults
+#: and tuned.
+DEFAULT_POLICIES = (*CONTROLLERS, *(f"{name}:tuned" for name in CONTROLLERS))
 
 _FRONT = "nnasmc outer_kp="
 
