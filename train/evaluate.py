@@ -4,13 +4,15 @@ r"""``mecanum-eval``: score scripted controllers and saved models on scenarios a
 
     mecanum-eval --policy pid smc nnasmc runs/residual_sac_s0/best_model.zip \\
                  --scenario paper randomized my_scenario.yaml --seeds 0-99 --out results/eval \\
-                 [--control-period 0.01]
+                 [--control-period 0.01] [--ray [--address HOST:PORT | --num-cpus N]]
 
 Every policy runs on every scenario for the same seeds through
 :func:`mecanum_gym.evaluation.episodes.evaluate`, so all of them face the same episodes. The command prints
 a Markdown table (policy x scenario, mean +- half-width of the 95 % confidence interval of the
 main metrics, and the number of early terminations) and writes ``DIR/episodes.csv`` (one row per
-policy, scenario and seed) and ``DIR/summary.json`` (the aggregate of every metric).
+policy, scenario and seed) and ``DIR/summary.json`` (the aggregate of every metric). With
+``--ray`` each policy and scenario is a Ray task (:mod:`train.ray_evaluation`), on a local Ray or
+the cluster at ``--address``: the same episodes and the same files, the evaluations side by side.
 
 A scenario is a preset name or a YAML file holding a scenario mapping (read with
 ``yaml.safe_load``, checked as keyword arguments are, see :func:`train.cli.load_scenario_file`);
@@ -43,7 +45,8 @@ from train.cli import (
     require_extra,
     scenario_spec,
 )
-from train.policies import LEARNED_ROWS_NOTE, evaluate_all, resolve_policy
+from train.policies import LEARNED_ROWS_NOTE, check_distinct, evaluate_all, resolve_policy
+from train.ray_cluster import check_address
 from train.reporting import markdown_table, write_episodes_csv, write_summary_json
 
 __all__ = ["build_parser", "main", "policy_help"]
@@ -98,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds", nargs="+", default=["0-99"], help="seeds, e.g. 0-99 or 0,5,7 (default 0-99)"
     )
     parser.add_argument("--out", type=Path, default=Path("results/eval"), help="output directory")
+    parser.add_argument(
+        "--ray",
+        action="store_true",
+        help="one Ray task per policy and scenario, side by side (the same results; needs the sweep extra)",
+    )
+    parser.add_argument("--address", help="with --ray: an existing Ray cluster (default: a local Ray)")
+    parser.add_argument("--num-cpus", type=int, help="with --ray: CPUs of the local Ray (default all)")
     add_env_options(parser)
     return parser
 
@@ -108,14 +118,28 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         require_extra("stats", parser.prog)
+        if not args.ray and (args.address is not None or args.num_cpus is not None):
+            raise ValueError("--address and --num-cpus need --ray")
+        if args.ray:
+            require_extra("sweep", f"{parser.prog} --ray", ("ray",))
+            check_address(args.address)
         seeds = parse_seeds(args.seeds)
         policies = [resolve_policy(spec) for spec in args.policy]
         env_kwargs = env_arguments(args.control_period, args.duration)
         scenarios = [(name, scenario_spec(name)) for name in args.scenario]
         for _, spec in scenarios:
             split_kwargs(spec, env_kwargs)
+        check_distinct(args.policy, args.scenario)
         prepare_output(args.out)
-        results = evaluate_all(policies, scenarios, seeds, env_kwargs, settle_time=args.settle_time)
+        if args.ray:
+            from train.ray_evaluation import evaluate_all_on_ray
+
+            results = evaluate_all_on_ray(
+                args.policy, scenarios, seeds, env_kwargs, settle_time=args.settle_time,
+                address=args.address, num_cpus=args.num_cpus,
+            )  # fmt: skip
+        else:
+            results = evaluate_all(policies, scenarios, seeds, env_kwargs, settle_time=args.settle_time)
     except (MissingExtra, ValueError) as error:
         return fail(parser.prog, error)
     write_episodes_csv(args.out / "episodes.csv", results)

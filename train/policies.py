@@ -24,6 +24,7 @@ from train.reporting import Results
 __all__ = [
     "LEARNED_ROWS_NOTE",
     "NamedPolicy",
+    "check_distinct",
     "evaluate_all",
     "load_learned_policy",
     "resolve_policy",
@@ -118,6 +119,17 @@ def resolve_policy(spec: str) -> NamedPolicy:
     )
 
 
+def check_distinct(policies: Sequence[str], scenarios: Sequence[str]) -> None:
+    """Each policy and each scenario label once (they key the results).
+
+    :raises ValueError: a label given twice.
+    """
+    for what, names in (("policy", policies), ("scenario", scenarios)):
+        duplicates = sorted({name for name in names if list(names).count(name) > 1})
+        if duplicates:
+            raise ValueError(f"each {what} may be given once, got {duplicates} more than once")
+
+
 def evaluate_all(
     policies: Sequence[NamedPolicy],
     scenarios: Sequence[str | tuple[str, str | Mapping[str, Any]]],
@@ -140,12 +152,8 @@ def evaluate_all(
     :param log: print a line per evaluation to stderr.
     :raises ValueError: see :func:`mecanum_gym.evaluation.episodes.evaluate`.
     """
-    labels = [policy.label for policy in policies]
     named = [(item, item) if isinstance(item, str) else item for item in scenarios]
-    for what, names in (("policy", labels), ("scenario", [label for label, _ in named])):
-        duplicates = sorted({name for name in names if names.count(name) > 1})
-        if duplicates:
-            raise ValueError(f"each {what} may be given once, got {duplicates} more than once")
+    check_distinct([policy.label for policy in policies], [label for label, _ in named])
     results: Results = {}
     for policy in policies:
         for scenario, spec in named:
