@@ -11,11 +11,14 @@
 - :class:`NativeVecEnv`: SB3's ``VecEnv`` over the native vector env.
 - :func:`residual_vec_env`: :class:`ResidualVecEnv`, the residual composition batched over it;
   :func:`make_training_envs`: the training envs of ``mecanum-train`` (either vec env).
+- :class:`ConcatVecEnv`: several SB3 ``VecEnv`` objects (e.g. one per scenario) stepped as one, for a
+  training mixture.
 """
 
 from __future__ import annotations
 
 from agents.algorithms import ALGORITHMS, make_model, zero_last_layer
+from agents.concat_vec_env import ConcatVecEnv
 from agents.native_vec_env import NativeVecEnv, make_native_vec_env
 from agents.policy import (
     LearnedPolicy,
@@ -31,6 +34,7 @@ from agents.residual_vec import ResidualVecEnv, residual_vec_env
 __all__ = [
     "ALGORITHMS",
     "DEFAULT_SCALE",
+    "ConcatVecEnv",
     "LearnedPolicy",
     "NativeVecEnv",
     "PolicySpec",

@@ -13,7 +13,7 @@ SB3 zips and VecNormalize pickles execute code when they are loaded: load only f
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, Ve
 
 from agents.actor import Layer, actor_layers, run_layers
 from agents.algorithms import algorithm_class, check_algorithm
+from agents.concat_vec_env import ConcatVecEnv
 from agents.native_vec_env import make_native_vec_env
 from agents.residual import BasePolicy, ResidualComposition, ResidualSpec, ResidualWrapper, make_base_policy
 from agents.residual_vec import residual_vec_env
@@ -73,20 +74,43 @@ def make_training_envs(
     seed: int | None = None,
     native: bool = True,
     reward: TrackingReward | None = None,
+    mixture: Sequence[tuple[int, Mapping[str, Any]]] = (),
 ) -> VecEnv:
     """``num_envs`` training envs with an episode monitor; env ``i`` is seeded ``seed + i``.
 
+    With a ``mixture``, the envs are those of ``env_kwargs`` (``num_envs`` minus the groups'
+    counts) followed by each group's, in order: each part is what this function builds for it
+    alone, seeded with ``seed`` plus the number of envs before it, and :class:`ConcatVecEnv`
+    joins them. Env ``i`` of the whole is then seeded ``seed + i`` too, and no two share a seed.
+
     :param env_kwargs: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``.
     :param residual: the composition with a base controller, or None for a pure-RL agent.
-    :param num_envs: the number of envs.
+    :param num_envs: the number of envs, the mixture's included.
     :param seed: the first env's seed at the first reset (None: fresh entropy).
     :param native: one batch of the native vector env (:func:`agents.residual_vec_env`, or
         :class:`agents.NativeVecEnv` for a pure-RL agent) under ``VecMonitor``, without the
         physical ``info`` entries, which training does not read. ``False``: SB3's ``DummyVecEnv``
         of ``Monitor(make_env(...))``, one env after the other; the same transitions, slower.
     :param reward: the training reward of a residual agent (None: the env's).
-    :raises ValueError: a training reward without a residual.
+    :param mixture: ``(n_envs, env_kwargs)`` of each group of envs on other arguments (another
+        scenario), the same residual and reward; empty: every env on ``env_kwargs``, one part.
+    :raises ValueError: a training reward without a residual, or a mixture that leaves
+        ``env_kwargs`` no env.
     """
+    groups = [(int(n), dict(kwargs)) for n, kwargs in mixture]
+    main = num_envs - sum(n for n, _ in groups)
+    if groups and (main < 1 or min(n for n, _ in groups) < 1):
+        raise ValueError(
+            f"a mixture of {[n for n, _ in groups]} envs needs at least one env in each group and "
+            f"leaves none of num_envs={num_envs} to the main env"
+        )
+    if groups:
+        parts, offset = [], 0
+        for n, kwargs in [(main, dict(env_kwargs)), *groups]:
+            first = None if seed is None else seed + offset
+            parts.append(make_training_envs(kwargs, residual, n, seed=first, native=native, reward=reward))
+            offset += n
+        return ConcatVecEnv(parts)
     if not native:
         return make_vec_env(lambda: make_env(env_kwargs, residual, reward), n_envs=num_envs, seed=seed)
     if residual is None:

@@ -19,10 +19,10 @@ PUBLIC: dict[str, tuple[str, ...]] = {
         "check_options", "control_context", "make",
     ),
     "agents": (
-        "ALGORITHMS", "DEFAULT_SCALE", "LearnedPolicy", "NativeVecEnv", "PolicySpec", "ResidualSpec",
-        "ResidualVecEnv", "ResidualWrapper", "compose_action", "extend_observation", "load_policy",
-        "make_env", "make_model", "make_native_vec_env", "make_training_envs", "residual_vec_env",
-        "save_policy", "zero_last_layer",
+        "ALGORITHMS", "ConcatVecEnv", "DEFAULT_SCALE", "LearnedPolicy", "NativeVecEnv", "PolicySpec",
+        "ResidualSpec", "ResidualVecEnv", "ResidualWrapper", "compose_action", "extend_observation",
+        "load_policy", "make_env", "make_model", "make_native_vec_env", "make_training_envs",
+        "residual_vec_env", "save_policy", "zero_last_layer",
     ),
 }  # fmt: skip
 
