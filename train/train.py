@@ -16,11 +16,11 @@ A run writes into ``DIR`` (default ``runs/<name>_s<seed>``):
 - ``evaluations.csv``: the periodic evaluation on held-out seeds,
 - ``best_model.{zip,json}`` and ``final_model.{zip,json}``, loadable by :func:`agents.load_policy`.
 
-Seeds: the training envs are seeded ``seed, seed + 1, ...`` at their first reset and then run on
-without reseeding; the periodic evaluation runs on the seeds ``evaluation.seed`` (default
-20_000) and up, which are used for model selection only. Final test sets should use other seeds
-again (the project reports on 10_000-10_099), so that neither training nor model selection has
-seen them.
+Seeds: the training envs are seeded ``seed, seed + 1, ...`` at their first reset (with a
+``mixture``, ``env``'s envs first, then each group's) and then run on without reseeding; the
+periodic evaluation runs on the seeds ``evaluation.seed`` (default 20_000) and up, which are used
+for model selection only. Final test sets should use other seeds again (the project reports on
+10_000-10_099), so that neither training nor model selection has seen them.
 """
 
 from __future__ import annotations
@@ -58,6 +58,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CheckpointConfig",
     "EvaluationConfig",
+    "MixtureGroup",
     "TrainConfig",
     "evaluate_model",
     "load_config",
@@ -125,6 +126,45 @@ class CheckpointConfig(Checked):
     save_replay_buffer: bool = checked(False, flag())
 
 
+@dataclass(frozen=True)
+class MixtureGroup(Checked):
+    """A group of training envs on other env arguments than the config's ``env`` (its mixture).
+
+    :param n_envs: the group's number of envs, taken from the config's ``n_envs``.
+    :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``, as the config's ``env``.
+    """
+
+    prefix = "mixture"
+
+    n_envs: int = checked(check=_COUNT)
+    env: dict[str, Any] = checked(check=check_env_kwargs)
+
+    @classmethod
+    def from_dict(cls, values: Any) -> MixtureGroup:
+        """From plain data: ``{n_envs: K, env: {...}}``.
+
+        :raises ValueError: not a mapping, an unknown or missing key, or an invalid value.
+        """
+        values = check_fields(cls, values, "mixture group", noun="key")
+        missing = {f.name for f in fields(cls)} - set(values)
+        if missing:
+            raise ValueError(f"mixture group is missing {sorted(missing)}")
+        return cls(**values)
+
+
+def _mixture(value: Any, where: str) -> tuple[MixtureGroup, ...]:
+    """A list of mixture groups; a bad one is named by its index (``mixture[1]: ...``)."""
+    if isinstance(value, (str, Mapping)) or not isinstance(value, Sequence):
+        raise ValueError(f"{where} must be a list of groups {{n_envs: K, env: {{...}}}}, got {value!r}")
+    groups = []
+    for i, group in enumerate(value):
+        try:
+            groups.append(nested(MixtureGroup)(group, f"{where}[{i}]"))
+        except ValueError as error:
+            raise ValueError(f"{where}[{i}]: {error}") from error
+    return tuple(groups)
+
+
 #: The values of ``TrainConfig.vec_env``.
 VEC_ENVS = ("native", "dummy")
 
@@ -139,13 +179,18 @@ class TrainConfig(Checked):
         rollout at or past it (:func:`timesteps_run`; the progress bar counts to there): rollouts
         of ``n_steps`` x ``n_envs`` steps for PPO, ``train_freq`` x ``n_envs`` for SAC and TD3.
     :param seed: seed of the model and of the training envs.
-    :param n_envs: number of training envs.
+    :param n_envs: number of training envs, the mixture's included.
     :param vec_env: how the training envs are stepped: ``"native"`` (default), all in one batch of
         the native vector env with the residual composition batched
         (:func:`agents.residual_vec_env`); ``"dummy"``, SB3's ``DummyVecEnv`` of single envs
         (each with its own ``ResidualWrapper``), the same transitions one env after the other.
     :param env: keyword arguments of ``gym.make("MecanumTrack-v0", ...)``: ``scenario`` and any
         override (``duration``, ``control_period``...).
+    :param mixture: groups of training envs on other env arguments, e.g. a scenario without
+        real-robot effects beside an ``env`` with them, as a list of ``{n_envs: K, env: {...}}``.
+        Their ``n_envs`` are taken from the config's: ``env`` gets the rest, at least 1. Env ``i``
+        of the whole (``env``'s envs first, then each group's in order) is seeded ``seed + i``.
+        ``env`` alone is saved with the models and, by default, evaluated on.
     :param residual: the composition with a base controller; None trains a pure-RL agent.
     :param training_reward: a reward that replaces the env's for training, computed agent-side
         (:class:`agents.training_reward.TrackingReward`; residual agents only); None: the env's.
@@ -164,6 +209,7 @@ class TrainConfig(Checked):
     n_envs: int = checked(1, _COUNT)
     vec_env: str = checked("native", one_of(*VEC_ENVS))
     env: dict[str, Any] = checked(check=check_env_kwargs, factory=lambda: {"scenario": "randomized"})
+    mixture: tuple[MixtureGroup, ...] = checked((), _mixture)
     residual: ResidualSpec | None = checked(None, _residual)
     training_reward: TrackingReward | None = checked(None, _training_reward)
     zero_init: bool = checked(False, flag())
@@ -178,6 +224,12 @@ class TrainConfig(Checked):
         super().__post_init__()
         if self.training_reward is not None and self.residual is None:
             raise ValueError("training_reward needs a residual composition (residual: ...)")
+        taken = sum(group.n_envs for group in self.mixture)
+        if self.mixture and taken >= self.n_envs:
+            raise ValueError(
+                f"mixture takes {taken} of the n_envs={self.n_envs} training envs and leaves none to "
+                f"env: n_envs counts the mixture's envs too, so it must be more than {taken}"
+            )
         check_hyperparameters(self.algorithm, self.hyperparameters)
 
     @classmethod
@@ -202,6 +254,11 @@ class TrainConfig(Checked):
         return TrainConfig(**values)
 
     @property
+    def mixture_groups(self) -> list[tuple[int, dict[str, Any]]]:
+        """The mixture as :func:`agents.make_training_envs` takes it: ``(n_envs, env)`` of each group."""
+        return [(group.n_envs, dict(group.env)) for group in self.mixture]
+
+    @property
     def evaluation_env(self) -> dict[str, Any]:
         """The env of the periodic evaluation."""
         if self.evaluation.env is not None:
@@ -224,9 +281,9 @@ class TrainConfig(Checked):
 def load_config(path: str | Path) -> TrainConfig:
     """Read a YAML config.
 
-    ``env.scenario`` and ``evaluation.env.scenario`` may name a YAML scenario file (a relative path
-    starts from the config's folder, see :func:`train.cli.load_scenario_file`); its mapping takes
-    the name's place in the config.
+    ``env.scenario``, ``evaluation.env.scenario`` and each ``mixture[i].env.scenario`` may name a
+    YAML scenario file (a relative path starts from the config's folder, see
+    :func:`train.cli.load_scenario_file`); its mapping takes the name's place in the config.
 
     :raises FileNotFoundError: no such file.
     :raises ValueError: not a valid config (see :meth:`TrainConfig.from_dict`).
@@ -245,6 +302,13 @@ def load_config(path: str | Path) -> TrainConfig:
             values = dict(values)
             if "env" in values:
                 values["env"] = _with_scenario_file(values["env"], path.parent)
+            if isinstance(values.get("mixture"), list):
+                values["mixture"] = [
+                    {**group, "env": _with_scenario_file(group["env"], path.parent)}
+                    if isinstance(group, Mapping) and "env" in group
+                    else group
+                    for group in values["mixture"]
+                ]
             evaluation = values.get("evaluation")
             if isinstance(evaluation, Mapping) and "env" in evaluation:
                 values["evaluation"] = {
@@ -352,7 +416,7 @@ def prepare_run(
 ) -> BaseAlgorithm | None:
     """Check everything a run needs, then create ``out``; the checkpoint's model when resuming.
 
-    Nothing is created when a check fails: the base controller is built on the training env, the
+    Nothing is created when a check fails: the base controller is built on each training env, the
     checkpoint is loaded, and ``out`` is checked to be a writable directory.
 
     :raises FileNotFoundError: the checkpoint does not exist.
@@ -364,7 +428,8 @@ def prepare_run(
     from agents.policy import make_env
 
     check_output(out, resume)
-    make_env(config.env, config.residual, config.training_reward).close()
+    for env_kwargs in (config.env, *(group.env for group in config.mixture)):
+        make_env(env_kwargs, config.residual, config.training_reward).close()
     model: BaseAlgorithm | None = None
     if resume is not None:
         cls = algorithm_class(config.algorithm)
@@ -423,7 +488,7 @@ def _learn(
     env_seed = config.seed + (0 if model is None else model.num_timesteps)
     venv = make_training_envs(
         config.env, config.residual, config.n_envs, seed=env_seed, native=config.vec_env == "native",
-        reward=config.training_reward,
+        reward=config.training_reward, mixture=config.mixture_groups,
     )  # fmt: skip
     if config.normalize:
         stats = None if resume is None else _companion(Path(resume), "vecnormalize")
