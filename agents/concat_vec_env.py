@@ -20,6 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
@@ -34,6 +35,20 @@ def _concatenate(parts: Sequence[VecEnvObs]) -> VecEnvObs:
     if isinstance(first, tuple):
         return tuple(np.concatenate([part[k] for part in parts]) for k in range(len(first)))  # type: ignore[index]
     return np.concatenate(parts)  # type: ignore[arg-type]
+
+
+def _describe(space: gym.Space[Any], other: gym.Space[Any]) -> str:
+    """A space in a few words: its kind, shape and dtype; more where only the rest tells it from ``other``."""
+
+    def words(s: gym.Space[Any]) -> str:
+        return f"{type(s).__name__} of shape {s.shape}, {s.dtype}"
+
+    text = words(space)
+    if text != words(other):
+        return text
+    if isinstance(space, spaces.Box):
+        return f"{text}, low {space.low.tolist()}, high {space.high.tolist()}"
+    return repr(space)
 
 
 class ConcatVecEnv(VecEnv):
@@ -59,8 +74,8 @@ class ConcatVecEnv(VecEnv):
                 mine, theirs = getattr(venv, what), getattr(first, what)
                 if mine != theirs:
                     raise ValueError(
-                        f"ConcatVecEnv needs parts with the same spaces: part {k}'s {what} {mine} "
-                        f"differs from part 0's {theirs}"
+                        f"ConcatVecEnv needs parts with the same spaces: part {k}'s {what} "
+                        f"({_describe(mine, theirs)}) differs from part 0's ({_describe(theirs, mine)})"
                     )
         self.venvs = parts
         counts = [venv.num_envs for venv in parts]
