@@ -304,10 +304,8 @@ def load_config(path: str | Path) -> TrainConfig:
                 values["env"] = _with_scenario_file(values["env"], path.parent)
             if isinstance(values.get("mixture"), list):
                 values["mixture"] = [
-                    {**group, "env": _with_scenario_file(group["env"], path.parent)}
-                    if isinstance(group, Mapping) and "env" in group
-                    else group
-                    for group in values["mixture"]
+                    _group_with_scenario_file(group, f"mixture[{i}]", path.parent)
+                    for i, group in enumerate(values["mixture"])
                 ]
             evaluation = values.get("evaluation")
             if isinstance(evaluation, Mapping) and "env" in evaluation:
@@ -318,6 +316,19 @@ def load_config(path: str | Path) -> TrainConfig:
         return TrainConfig.from_dict(values)
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
+
+
+def _group_with_scenario_file(group: Any, where: str, folder: Path) -> Any:
+    """A mixture group with its env's scenario file read (:func:`_with_scenario_file`).
+
+    :raises ValueError: the scenario file cannot be read, the message naming ``where``.
+    """
+    if not (isinstance(group, Mapping) and "env" in group):
+        return group
+    try:
+        return {**group, "env": _with_scenario_file(group["env"], folder)}
+    except ValueError as error:
+        raise ValueError(f"{where}: {error}") from error
 
 
 def _with_scenario_file(env: Any, folder: Path) -> Any:
