@@ -131,6 +131,7 @@ DATA_CLASSES: dict[str, tuple[str, str]] = {
     "train-config": ("train.train", "TrainConfig"),
     "train-evaluation": ("train.train", "EvaluationConfig"),
     "train-checkpoint": ("train.train", "CheckpointConfig"),
+    "train-mixture": ("train.train", "MixtureGroup"),
     "residual": ("agents.residual", "ResidualSpec"),
     "training-reward": ("agents.training_reward", "TrackingReward"),
     "sweep": ("train.sweep", "SweepConfig"),
