@@ -99,10 +99,11 @@ def make_training_envs(
     """
     groups = [(int(n), dict(kwargs)) for n, kwargs in mixture]
     main = num_envs - sum(n for n, _ in groups)
-    if groups and (main < 1 or min(n for n, _ in groups) < 1):
+    if groups and min(n for n, _ in groups) < 1:
+        raise ValueError(f"a mixture needs at least one env in each group, got {[n for n, _ in groups]}")
+    if groups and main < 1:
         raise ValueError(
-            f"a mixture of {[n for n, _ in groups]} envs needs at least one env in each group and "
-            f"leaves none of num_envs={num_envs} to the main env"
+            f"a mixture of {[n for n, _ in groups]} envs leaves none of num_envs={num_envs} to the main env"
         )
     if groups:
         parts, offset = [], 0
