@@ -86,6 +86,7 @@ nav:
       - Residual RL on randomized: results/residual-randomized.md
       - Residual RL on randomized_s2r: results/residual-s2r.md
       - Delay-aware comparators: results/comparators.md
+      - Residual RL that identifies its plant: results/residual-adaptive.md
       - Tuning and Pareto: results/tuning.md
       - Performance: results/performance.md
   - Development: development.md
