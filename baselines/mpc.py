@@ -214,7 +214,9 @@ class MPCPolicy(ScriptedPolicy):
         if coulomb > 0.0:
             mid = (np.arange(n) + 0.5)[None, :, None] * self.dt
             torques -= coulomb * np.sign(qdot_d[:, None, :] + mid * qddot_d[:, None, :])
-        linear = self.problem.linear_term(state, qdot_d, qddot_d, torques)
+        linear = self.problem.linear_term(
+            state, speed_reference=qdot_d, acceleration_reference=qddot_d, torques=torques
+        )
         self._solve(linear)
         torque = self.memory["mpc_plan"][:, 0].copy()
         gate = self._integration_gate(torque)

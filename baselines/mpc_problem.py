@@ -116,6 +116,7 @@ class WheelSpeedQP:
     def linear_term(
         self,
         state: NDArray[np.float64],
+        *,
         speed_reference: NDArray[np.float64],
         acceleration_reference: NDArray[np.float64],
         torques: NDArray[np.float64],

@@ -162,6 +162,7 @@ class WheelModel:
 
     def step(
         self,
+        *,
         speeds: NDArray[np.float64],
         motor: NDArray[np.float64],
         command: NDArray[np.float64],

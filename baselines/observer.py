@@ -125,7 +125,8 @@ class DisturbanceObserver:
         """Take the measured wheel speeds ``(B, 4)`` of this step (used on the rows where they are new)."""
         speeds, disturbance = self.memory[self._speeds], self.memory[self._disturbance]
         motor, command = self.predictor.measurement_input()
-        minus = self.predictor.model.step(speeds, motor, command, disturbance).speeds
+        period = self.predictor.model.step(speeds=speeds, motor=motor, command=command, torque=disturbance)
+        minus = period.speeds
         innovation = measured - minus
         steps = self.predictor.memory["predictor_steps"]
         first = (steps == 0.0)[:, None]

@@ -175,7 +175,9 @@ class SmithPredictor:
         estimate = self.memory["predictor_disturbance"]
         speeds = obs.wheel_speeds
         motor, command = self.measurement_input()
-        nominal = self.model.step(previous, motor, command, np.zeros_like(speeds)).speeds
+        nominal = self.model.step(
+            speeds=previous, motor=motor, command=command, torque=np.zeros_like(speeds)
+        ).speeds
         explained = apply_matrix(self.torque_from_speeds, speeds - nominal)
         steps = self.memory["predictor_steps"]
         gain = np.where(steps > self.latency, self.filter_gain, 0.0)[:, None]
@@ -210,7 +212,7 @@ class SmithPredictor:
         periods = [(m - 1 + self.delay, steps >= m) for m in range(self.latency, 0, -1)]
         periods += [(self.delay - 1 - i, None) for i in range(self.delay)]
         for index, rows in periods:
-            period = self.model.step(qdot, motor, commands[:, index], torque)
+            period = self.model.step(speeds=qdot, motor=motor, command=commands[:, index], torque=torque)
             turn = apply_matrix(self.forward[2:3], np.stack((period.half_turned, period.turned), axis=1))
             step = self._displacement(heading, (qdot, period.half_speeds, period.speeds), turn[:, :, 0])
             if rows is None:
@@ -271,7 +273,7 @@ class SmithPredictor:
         applied = commands[:, self.delay]
         if self.model.lag:
             zero = np.zeros_like(applied)
-            new_motor = self.model.step(zero, motor[:, 0], applied, zero).motor
+            new_motor = self.model.step(speeds=zero, motor=motor[:, 0], command=applied, torque=zero).motor
         else:
             new_motor = applied
         motor[:, 1:] = motor[:, :-1]

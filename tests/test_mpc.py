@@ -144,7 +144,11 @@ def test_with_the_torque_limit_active_the_plan_solves_the_bounded_problem(tau: f
     state = np.concatenate((rng.normal(0.0, 0.02, 4), rng.normal(0.0, 3.0, 4), rng.normal(0.0, 5.0, 4)))
     r0, acc = rng.normal(0.0, 3.0, 4) + np.array([25.0, -20.0, 0.0, 0.0]), rng.normal(0.0, 2.0, 4)
     torques = np.repeat(rng.normal(0.0, 1.0, 4)[None], N, axis=0)
-    policy._solve(policy.problem.linear_term(state[None], r0[None], acc[None], torques[None]))
+    policy._solve(
+        policy.problem.linear_term(
+            state[None], speed_reference=r0[None], acceleration_reference=acc[None], torques=torques[None]
+        )
+    )
     plan = policy.plan[0].ravel()
     a, b = least_squares(state, r0, acc, torques, tau, (12.0**4, 2 * 12.0**2))
     bounded = lsq_linear(a, b, bounds=(-LIMIT, LIMIT), method="bvls", tol=1e-14).x

@@ -135,7 +135,8 @@ def test_expm_and_the_wheel_model_against_scipy() -> None:
     qdot, u = rng.normal(size=(1, 4)), rng.normal(size=(1, 4))
     decay = scipy.linalg.expm(-ROBOT.friction * minv * DT)
     response = np.linalg.solve(ROBOT.friction * minv, (np.eye(4) - decay)) @ minv
-    _, speeds, motor, mean, *_ = model.step(qdot, np.zeros((1, 4)), u, np.zeros((1, 4)))
+    zero = np.zeros((1, 4))
+    _, speeds, motor, mean, *_ = model.step(speeds=qdot, motor=zero, command=u, torque=zero)
     np.testing.assert_allclose(speeds[0], decay @ qdot[0] + response @ u[0], rtol=1e-12)
     np.testing.assert_array_equal(motor, u)
     np.testing.assert_allclose(mean, u, rtol=1e-12)
