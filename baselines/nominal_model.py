@@ -72,12 +72,12 @@ def expm(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
 class Period(NamedTuple):
     """One control period of :class:`WheelModel`, each ``(B, 4)``.
 
-    :param turned: the wheel angles turned over the period, rad.
-    :param speeds: the wheel speeds at its end, rad/s.
-    :param motor: the motor torque at its end, N m.
-    :param mean_motor: the mean motor torque over it, N m.
-    :param half_turned: the wheel angles turned over its first half, rad.
-    :param half_speeds: the wheel speeds at its middle, rad/s.
+    :ivar turned: the wheel angles turned over the period, rad.
+    :ivar speeds: the wheel speeds at its end, rad/s.
+    :ivar motor: the motor torque at its end, N m.
+    :ivar mean_motor: the mean motor torque over it, N m.
+    :ivar half_turned: the wheel angles turned over its first half, rad.
+    :ivar half_speeds: the wheel speeds at its middle, rad/s.
     """
 
     turned: NDArray[np.float64]
