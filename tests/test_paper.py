@@ -110,16 +110,17 @@ def test_mecanum_paper_robustness_end_to_end(tmp_path: Path, capsys: pytest.Capt
     table = capsys.readouterr().out.strip()
     assert (tmp_path / "robustness.md").read_text().strip() == table
     lines = table.splitlines()
-    assert len(lines) == 2 + 3 * len(ROBUSTNESS_SEEDS)
+    assert len(lines) == 2 + len(baselines.CONTROLLERS) * len(ROBUSTNESS_SEEDS)  # all five, each scenario
     assert lines[0].startswith("| policy | scenario | episodes | failures |")
     with (tmp_path / "robustness_episodes.csv").open() as file:
         rows = list(csv.DictReader(file))
     seeds = {name: 1 if count == 1 else 3 for name, count in ROBUSTNESS_SEEDS.items()}
-    assert len(rows) == 3 * sum(seeds.values())
+    assert len(rows) == len(baselines.CONTROLLERS) * sum(seeds.values())
     assert (tmp_path / "robustness.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "robustness.json").read_text())
     assert summary["settings"]["seeds"]["randomized"] == 3
     assert summary["results"]["nnasmc"]["randomized"]["position_rmse"]["n"] == 3
+    assert summary["results"]["mpc"]["paper_s2r"]["position_rmse"]["n"] == 1
 
 
 @pytest.mark.parametrize(
