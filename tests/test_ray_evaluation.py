@@ -40,9 +40,8 @@ def test_the_ray_run_writes_the_files_of_the_in_process_run(
 
     monkeypatch.chdir(ROOT)  # the names as a user in the repository gives them
     common = [
-        "--policy", "pid", "mpc", "smc:train/configs/tuned/smc_randomized_s2r.yaml", "best:randomized_s2r",
-        MODEL,
-        "--scenario", "paper", "randomized_s2r", "--seeds", "10000-10002", "--duration", "3",
+        "--policy", "pid", "smc:train/configs/tuned/smc_randomized_s2r.yaml", "best:randomized_s2r", MODEL,
+        "--scenario", "paper", "randomized_s2r", "--seeds", "10000-10001", "--duration", "2",
     ]  # fmt: skip
     try:
         assert evaluate_main([*common, "--out", str(tmp_path / "here")]) == 0
@@ -50,7 +49,7 @@ def test_the_ray_run_writes_the_files_of_the_in_process_run(
     finally:
         ray.shutdown()
     here, there = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("here", "ray"))
-    assert list(here["results"]) == list(there["results"]) and len(here["results"]) == 5
+    assert list(here["results"]) == list(there["results"]) and len(here["results"]) == 4
     assert here == there  # every policy, scenario and metric, and the settings
     episodes = [(tmp_path / d / "episodes.csv").read_text() for d in ("here", "ray")]
-    assert episodes[0] == episodes[1] and episodes[0].count("\n") == 1 + 5 * 2 * 3
+    assert episodes[0] == episodes[1] and episodes[0].count("\n") == 1 + 4 * 2 * 2

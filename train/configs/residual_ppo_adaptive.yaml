@@ -2,8 +2,8 @@
 # mecanum-tune's best of family there; its options are copied below), trained on a mixture of
 # plants with and without the real-robot effects, reading 0.2 s of history to tell them apart.
 # - Why: the tuned MPC believes in one delay and one latency (20 and 10 ms); where the episode's
-#   latency is 0 or 20 ms it settles at about 2.1 mm, where it is the believed 10 ms at 1.2 mm,
-#   and with beliefs equal to the episode's it would settle 38 % closer on average
+#   latency is 0 or 20 ms it settles at about 2.2 mm, where it is the believed 10 ms at 1.3 mm,
+#   and with beliefs equal to the episode's it would settle 37 % closer on average
 #   (docs/results/comparators.md). The measurements respond to the commands through the whole
 #   loop, so the history of applied torques and measured wheel speeds shows the loop's total delay.
 # - Channels: torques added to the MPC's (0.1 of the torque limit) and a shift of the reference
