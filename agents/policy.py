@@ -129,7 +129,7 @@ def observation_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
 
 
 def action_shape(residual: ResidualSpec | None) -> tuple[int, ...]:
-    """The agent's action shape: the env's torques, plus the reference shift if the residual has one."""
+    """The agent's action shape: the env's torques, plus the reference and time shifts the residual has."""
     return (ACTION_SIZE if residual is None else residual.action_size,)
 
 

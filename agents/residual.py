@@ -24,7 +24,15 @@ from numpy.typing import NDArray
 from agents.history import MEASURED_ENTRIES, ObservationHistory
 from agents.training_reward import TrackingReward
 from mecanum_gym.evaluation.episodes import Policy
-from mecanum_gym.physics.layout import ACTION_SIZE, OBS_ERR_PHI, OBS_ERR_X, OBS_ERR_Y, OBS_SIZE
+from mecanum_gym.physics.layout import (
+    ACTION_SIZE,
+    OBS_ERR_PHI,
+    OBS_ERR_X,
+    OBS_ERR_Y,
+    OBS_REF_ACCELERATION,
+    OBS_REF_VELOCITY,
+    OBS_SIZE,
+)
 from mecanum_gym.specs import Checked, checked, flag, mapping, real, text, whole
 
 __all__ = [
@@ -74,9 +82,12 @@ class ResidualSpec(Checked):
     :param reference_shift: the agent may also shift the reference the base controller tracks, by
         up to this much (m and rad; see :class:`ResidualComposition`); 0: torques only, as in
         descriptions saved before it existed.
+    :param time_shift: the agent may also move the reference the base controller tracks along
+        its own course, by up to this much time (s; see :class:`ResidualComposition`); 0: no such
+        channel, as in descriptions saved before it existed.
     :raises ValueError: naming ``residual.FIELD``: an unknown controller or a bad option of it, a
         scale that is not a finite number > 0, a history that is not a whole number >= 0, a
-        reference shift that is not a finite number >= 0.
+        reference or time shift that is not a finite number >= 0.
     """
 
     prefix = "residual"
@@ -87,6 +98,7 @@ class ResidualSpec(Checked):
     observe_base: bool = checked(False, flag())
     history: int = checked(0, whole(at_least=0))
     reference_shift: float = checked(0.0, real(at_least=0.0))
+    time_shift: float = checked(0.0, real(at_least=0.0))
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -104,8 +116,10 @@ class ResidualSpec(Checked):
 
     @property
     def action_size(self) -> int:
-        """The residual action's size: the torques, then 3 reference shifts if ``reference_shift > 0``."""
-        return ACTION_SIZE + (len(SHIFTED_ENTRIES) if self.reference_shift > 0.0 else 0)
+        """The residual action's size: the torques, then 3 reference shifts if ``reference_shift > 0``,
+        then 1 time shift if ``time_shift > 0``."""
+        shifts = len(SHIFTED_ENTRIES) if self.reference_shift > 0.0 else 0
+        return ACTION_SIZE + shifts + (1 if self.time_shift > 0.0 else 0)
 
     @property
     def observation_size(self) -> int:
@@ -183,6 +197,16 @@ class ResidualComposition:
     a torque residual cannot move where it settles; a shift of its reference can (for example
     by the distance the robot travels during the sensor latency).
 
+    With ``time_shift`` > 0 the residual action has one more entry (the last), ``r_t`` in
+    ``[-1, 1]``: the base controller tracks the reference ``tau = time_shift * r_t`` later along
+    its course, to second order from the observed reference velocity ``v`` and acceleration
+    ``a``: the pose errors plus ``v tau + a tau^2 / 2``, the reference velocity plus ``a tau``.
+    It takes effect as the reference shift does (from the next observation, zero at a start).
+    It is the shift a wrong latency belief asks for: under a sensor latency ``L`` the
+    measurements show the robot ``L`` behind where it is, so a controller that believes ``L'``
+    settles ``(L - L') v`` off its reference, and ``tau = L' - L`` moves it back, along curves
+    and at any speed, with one number.
+
     :param base: the base controller (batched ``predict`` and ``reset``).
     :param spec: the composition: its ``scale``, ``observe_base``, ``history`` and
         ``reference_shift`` (its ``base`` names the controller that :func:`make_base_policy` builds).
@@ -194,6 +218,8 @@ class ResidualComposition:
         self.history = ObservationHistory(spec.history)
         #: ``(B, 3)`` the shift the base controller sees at the next :meth:`observe`, or None.
         self.shift: NDArray[np.float32] | None = None
+        #: ``(B,)`` the time shift (s) the base controller sees at the next :meth:`observe`, or None.
+        self.time_shift: NDArray[np.float32] | None = None
         self.base_action: NDArray[np.float32] | None = None
         #: ``(B, 4)`` the actions of the last :meth:`compose`, and those of the step before (NaN
         #: rows where that step began an episode).
@@ -213,7 +239,7 @@ class ResidualComposition:
     def reset(self) -> None:
         """Clear the base controller's memory and the history: the next :meth:`observe` starts every row."""
         self.base.reset()
-        self.base_action = self.applied = self.previous_applied = self.shift = None
+        self.base_action = self.applied = self.previous_applied = self.shift = self.time_shift = None
 
     @property
     def has_memory(self) -> bool:
@@ -259,19 +285,31 @@ class ResidualComposition:
         return np.concatenate([np.asarray(agent, dtype=np.float32), self.history.features()], axis=1)
 
     def _shifted(self, observation: NDArray[np.floating], starts: NDArray[np.bool_]) -> NDArray[np.floating]:
-        """The base controller's view: the pose errors plus the shift in effect (none at a start)."""
-        shift = self.shift
-        if shift is None or shift.shape[0] != observation.shape[0]:
+        """The base controller's view: the pose errors (and reference velocity) plus the shifts in
+        effect (none at a start)."""
+        batch = observation.shape[0]
+        shift, later = self.shift, self.time_shift
+        shift = None if shift is None or shift.shape[0] != batch else shift
+        later = None if later is None or later.shape[0] != batch else later
+        if shift is None and later is None:
             return observation
         seen = np.array(observation, dtype=np.float32)
-        seen[:, list(SHIFTED_ENTRIES)] += np.where(starts[:, None], np.float32(0.0), shift)
+        zero = np.float32(0.0)
+        if shift is not None:
+            seen[:, list(SHIFTED_ENTRIES)] += np.where(starts[:, None], zero, shift)
+        if later is not None:
+            tau = np.where(starts, zero, later)[:, None]
+            velocity = seen[:, OBS_REF_VELOCITY : OBS_REF_VELOCITY + 3].copy()
+            acceleration = seen[:, OBS_REF_ACCELERATION : OBS_REF_ACCELERATION + 3]
+            seen[:, list(SHIFTED_ENTRIES)] += tau * velocity + np.float32(0.5) * tau * tau * acceleration
+            seen[:, OBS_REF_VELOCITY : OBS_REF_VELOCITY + 3] += tau * acceleration
         return seen
 
     def compose(self, residual: NDArray[np.floating]) -> NDArray[np.float64]:
         """The applied actions (:func:`compose_action`) for a batch of residuals on the last base actions.
 
-        The torque entries are composed with the base actions; the reference-shift entries, if
-        any, are kept for the next :meth:`observe`.
+        The torque entries are composed with the base actions; the reference- and time-shift
+        entries, if any, are kept for the next :meth:`observe`.
 
         :raises RuntimeError: no base action yet (:meth:`observe` was not called).
         """
@@ -279,10 +317,15 @@ class ResidualComposition:
             raise RuntimeError("compose() called before observe(): reset the env first")
         residual = np.asarray(residual)
         spec = self.spec
+        entry = ACTION_SIZE
         if spec.reference_shift > 0.0:
-            shift = np.clip(np.asarray(residual[:, ACTION_SIZE:], dtype=np.float32), -1.0, 1.0)
+            shift = np.clip(np.asarray(residual[:, entry : entry + 3], dtype=np.float32), -1.0, 1.0)
             self.shift = np.float32(spec.reference_shift) * shift
-            residual = residual[:, :ACTION_SIZE]
+            entry += 3
+        if spec.time_shift > 0.0:
+            later = np.clip(np.asarray(residual[:, entry], dtype=np.float32), -1.0, 1.0)
+            self.time_shift = np.float32(spec.time_shift) * later
+        residual = residual[:, :ACTION_SIZE]
         applied = compose_action(self.base_action, residual, spec.scale)
         previous = self.applied
         if previous is None or previous.shape != applied.shape:
