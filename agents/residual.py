@@ -116,8 +116,7 @@ class ResidualSpec(Checked):
 
     @property
     def action_size(self) -> int:
-        """The residual action's size: the torques, then 3 reference shifts if ``reference_shift > 0``,
-        then 1 time shift if ``time_shift > 0``."""
+        """The residual action's size: the torques, 3 reference shifts, 1 time shift (each if used)."""
         shifts = len(SHIFTED_ENTRIES) if self.reference_shift > 0.0 else 0
         return ACTION_SIZE + shifts + (1 if self.time_shift > 0.0 else 0)
 
@@ -285,8 +284,7 @@ class ResidualComposition:
         return np.concatenate([np.asarray(agent, dtype=np.float32), self.history.features()], axis=1)
 
     def _shifted(self, observation: NDArray[np.floating], starts: NDArray[np.bool_]) -> NDArray[np.floating]:
-        """The base controller's view: the pose errors (and reference velocity) plus the shifts in
-        effect (none at a start)."""
+        """The base controller's view: its reference moved by the shifts in effect (none at a start)."""
         batch = observation.shape[0]
         shift, later = self.shift, self.time_shift
         shift = None if shift is None or shift.shape[0] != batch else shift

@@ -93,6 +93,20 @@ def test_vector_evaluation_equals_single_envs_seed_by_seed() -> None:
     assert result.summary["terminated"]["mean"] == pytest.approx(sum(terminated) / len(SEEDS))
 
 
+def test_the_result_keeps_what_each_episode_drew_as_the_single_env_draws_it() -> None:
+    """Each episode's drawn actuator, sensors and robot are those the single env draws for its seed."""
+    seeds = [3, 4, 5, 6]
+    result = evaluate(IntegratingWheelLoop, "randomized_s2r", seeds, {"duration": 0.05})
+    assert len(result.draws) == len(seeds) and result.robots == tuple(d.robot for d in result.draws)
+    for seed, draw in zip(seeds, result.draws, strict=True):
+        env = MecanumTrackEnv(scenario="randomized_s2r", duration=0.05)
+        env.reset(seed=seed)
+        alone = env.sim.draws[0]
+        assert alone is not None
+        assert (draw.actuator, draw.sensors, draw.robot) == (alone.actuator, alone.sensors, alone.robot)
+    assert len({d.actuator.delay for d in result.draws}) == len(seeds), "the seeds must draw apart"
+
+
 def test_episode_start_and_no_record_past_the_end() -> None:
     policy_holder: list[IntegratingWheelLoop] = []
 

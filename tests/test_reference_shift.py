@@ -160,3 +160,118 @@ def test_a_shift_by_the_distance_travelled_in_the_latency_removes_the_latency_er
     without, with_latency, shifted = settled(quiet, 0.0), settled(late, 0.0), settled(late, 0.02)
     assert with_latency > 2.0 * without
     assert shifted < 0.3 * with_latency
+
+
+# The time-shift channel: the reference moved along its own course.
+
+MPC_TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "mpc_randomized_s2r.yaml"
+
+
+def test_a_zero_residual_with_a_time_shift_channel_is_the_base_controller_bit_for_bit() -> None:
+    spec = ResidualSpec(base="smc", scale=0.3, reference_shift=0.02, time_shift=0.02)
+    assert spec.action_size == 8 and action_shape(spec) == (8,)
+    wrapped = ResidualWrapper(MecanumTrackEnv(**S2R), spec)
+    bare = MecanumTrackEnv(**S2R)
+    base = baselines.make("smc", bare)
+    wrapped.reset(seed=4)
+    obs, _ = bare.reset(seed=4)
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = wrapped.step(np.zeros(8, dtype=np.float32))
+        obs, _, _, _, bare_info = bare.step(base.predict(obs)[0])
+        np.testing.assert_array_equal(info["torque_command"], bare_info["torque_command"])
+        done = terminated or truncated
+
+
+def test_the_base_controller_sees_the_reference_moved_along_its_course_by_the_time_shift() -> None:
+    """Both channels at once, random residuals, a mid-way start: the base controller's actions
+    equal those of a second one fed the reference a time ``tau`` later to second order (pose
+    errors plus ``v tau + a tau^2 / 2`` and the spatial shift, velocity plus ``a tau``), computed
+    here in float64 from the observation's entries, with ``tau`` chosen one step earlier."""
+    venv = MecanumTrackVectorEnv(num_envs=3, scenario="randomized")
+    spec = ResidualSpec(base="pid", scale=0.25, reference_shift=0.01, time_shift=0.05)
+    composition = ResidualComposition(make_base_policy(spec, venv), spec)
+    independent = baselines.make("pid", venv)
+    rng = np.random.default_rng(8)
+    obs, _ = venv.reset(seed=2)
+    starts = np.ones(3, dtype=bool)
+    shift, tau = np.zeros((3, 3)), np.zeros(3)
+    for t in range(40):
+        if t == 25:
+            starts[2] = True
+        composition.observe(obs, starts)
+        seen = obs.astype(np.float64)
+        moving = np.where(starts, 0.0, tau)[:, None]
+        velocity, acceleration = seen[:, 5:8].copy(), seen[:, 8:11]
+        along = moving * velocity + 0.5 * moving**2 * acceleration
+        seen[:, 0:3] += np.where(starts[:, None], 0.0, shift) + along
+        seen[:, 5:8] += moving * acceleration
+        expected = independent.predict(seen.astype(np.float32), episode_start=starts)[0]
+        residual = rng.uniform(-1.5, 1.5, size=(3, 8))
+        applied = composition.compose(residual)
+        np.testing.assert_allclose(
+            applied, np.clip(np.asarray(expected, np.float64) + 0.25 * residual[:, :4], -1, 1), atol=1e-5
+        )
+        shift = 0.01 * np.clip(residual[:, 4:7], -1, 1)
+        tau = 0.05 * np.clip(residual[:, 7], -1, 1)
+        obs, _, _, _, _ = venv.step(applied)
+        starts = np.zeros(3, dtype=bool)
+    assert np.abs(tau).max() > 0.01, "the residuals must use the channel for the test to mean anything"
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), float("inf"), "0.02", None])
+def test_a_bad_time_shift_is_refused_naming_it(bad: Any) -> None:
+    with pytest.raises(ValueError, match=r"residual\.time_shift"):
+        ResidualSpec(base="smc", time_shift=bad)
+
+
+def test_a_description_saved_before_the_time_shift_has_none() -> None:
+    spec = ResidualSpec(base="smc", reference_shift=0.02)
+    values = PolicySpec("ppo", dict(S2R), spec, (15,), (7,)).to_dict()
+    del values["residual"]["time_shift"]
+    restored = PolicySpec.from_dict(values).residual
+    assert restored is not None and restored.time_shift == 0.0 and restored.action_size == 7
+
+
+class TimeShift:
+    """The tuned MPC of ``randomized_s2r`` (latency belief 10 ms) with a constant time shift."""
+
+    def __init__(self, env: Any, tau: float) -> None:
+        options = yaml.safe_load(MPC_TUNED.read_text())
+        spec = ResidualSpec(base="mpc", base_options=options, scale=0.1, time_shift=0.02)
+        self.composition = ResidualComposition(make_base_policy(spec, env), spec)
+        self.tau = tau
+
+    def reset(self) -> None:
+        self.composition.reset()
+
+    def predict(
+        self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> Any:
+        self.composition.observe(obs, episode_start)
+        residual = np.zeros((obs.shape[0], 5))
+        residual[:, 4] = self.tau / 0.02
+        return self.composition.compose(residual), state
+
+
+@pytest.mark.slow
+def test_a_time_shift_by_the_latency_belief_error_is_worth_the_right_belief() -> None:
+    """Under a 20 ms latency the tuned MPC, which believes 10 ms, settles ``10 ms * v`` off its
+    reference. A time shift of ``L' - L = -10 ms`` brings it to what its Smith predictor gives
+    with the right belief (``model_latency: 0.02``), an independent computation of the same
+    correction; without the shift it is much worse."""
+    effects = {
+        "actuator": {"delay": 0.0, "time_constant": 0.03, "coulomb_friction": 1.0},
+        "sensors": {"latency": 0.02, "encoder_counts": 2048.0},
+        "duration": 15.0,
+    }
+    seeds = range(3)
+    options = yaml.safe_load(MPC_TUNED.read_text())
+
+    def settled(policy: Any) -> float:
+        return float(evaluate(policy, "randomized_s2r", seeds, effects).summary["settled_rmse"]["mean"])
+
+    unshifted, shifted = settled(lambda env: TimeShift(env, 0.0)), settled(lambda env: TimeShift(env, -0.01))
+    believed = settled(lambda env: baselines.make("mpc", env, **{**options, "model_latency": 0.02}))
+    assert shifted < 0.75 * unshifted
+    assert shifted < 1.15 * believed

@@ -240,7 +240,8 @@ class BatchSimulator:
             wheel_slip=np.zeros((n, layout.NUM_WHEELS)),
             traction_force=np.zeros((n, layout.NUM_WHEELS)),
         )
-        self.robots: list[RobotParams | None] = [None] * n
+        #: What each row's episode drew (its true robot, actuator, sensors...), None before its first.
+        self.draws: list[EpisodeDraw | None] = [None] * n
         self._plant_rows = PlantRowCache()
         self.all_rows = np.ones(n, dtype=bool)
         # The kernel reads the action and the mask of active rows from these, so that its
@@ -253,6 +254,11 @@ class BatchSimulator:
     def __getstate__(self) -> dict[str, Any]:
         """The arrays and settings, without the compiled kernels and the row views (made again on use)."""
         return {**self.__dict__, "_compiled": None, "_info_rows": {}}
+
+    @property
+    def robots(self) -> list[RobotParams | None]:
+        """The true robot of each row's episode, None before its first."""
+        return [None if draw is None else draw.robot for draw in self.draws]
 
     def _kernels(self) -> tuple[Callable[..., int], Callable[..., None]]:
         """The compiled :func:`~mecanum_gym.physics.kernel.first_bad_action` and step for this batch's arrays.
@@ -356,7 +362,7 @@ class BatchSimulator:
         b.dist[index] = [draw.disturbances for draw in draws]
         b.keys[index] = [draw.noise_key for draw in draws]
         for i, draw in zip(index.tolist(), draws, strict=True):
-            self.robots[i] = draw.robot
+            self.draws[i] = draw
             if draw.traction is not None:  # the floor of this episode
                 encode_contact(b.plant[i], *draw.traction)
         kernel.reset_rows(index, b)

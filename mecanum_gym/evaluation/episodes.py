@@ -30,7 +30,7 @@ from mecanum_gym.evaluation.metrics import (
     batch_metrics,
 )
 from mecanum_gym.scenario.robot import RobotParams
-from mecanum_gym.scenario.scenarios import Scenario
+from mecanum_gym.scenario.scenarios import EpisodeDraw, Scenario
 from mecanum_gym.specs import check_int
 
 __all__ = ["EvaluationResult", "Policy", "PolicyFactory", "check_seeds", "evaluate"]
@@ -65,7 +65,9 @@ class EvaluationResult:
     :param seeds: the seeds, in the order of the episodes.
     :param episodes: ``{metric: value}`` of each episode (see :mod:`mecanum_gym.evaluation.metrics`).
     :param summary: :func:`mecanum_gym.evaluation.metrics.aggregate_metrics` of the episodes.
-    :param robots: the true robot of each episode.
+    :param draws: what each episode drew (:class:`mecanum_gym.scenario.scenarios.EpisodeDraw`:
+        its true robot, actuator and sensors...); the actuator's delay and the sensors' latency as
+        drawn, before the simulator rounds them to whole control periods.
     :param records: if asked for, the ``info`` records of every episode, each field padded to
         ``(num_episodes, max_steps + 1, ...)`` (see :data:`mecanum_gym.evaluation.metrics.RECORD_FIELDS`),
         with ``length`` ``(num_episodes,)`` the number of valid records and ``terminated``.
@@ -75,8 +77,13 @@ class EvaluationResult:
     seeds: tuple[int, ...]
     episodes: tuple[dict[str, float], ...]
     summary: dict[str, dict[str, float]]
-    robots: tuple[RobotParams, ...]
+    draws: tuple[EpisodeDraw, ...]
     records: dict[str, NDArray[Any]] | None = None
+
+    @property
+    def robots(self) -> tuple[RobotParams, ...]:
+        """The true robot of each episode."""
+        return tuple(draw.robot for draw in self.draws)
 
     def episode_records(self, index: int) -> dict[str, Any]:
         """The records of episode ``index``, cut to its length (``episode_metrics`` takes them).
@@ -153,7 +160,7 @@ def evaluate(
         if not isinstance(policy, Policy):
             raise ValueError(f"the policy factory returned {policy!r}, which has no predict method")
     try:
-        records, robots = _run(policy, env, seeds, deterministic)
+        records, draws = _run(policy, env, seeds, deterministic)
     finally:
         env.close()
     metrics = batch_metrics(
@@ -170,15 +177,15 @@ def evaluate(
         seeds=seeds,
         episodes=episodes,
         summary=aggregate_metrics(episodes),
-        robots=robots,
+        draws=draws,
         records=records if keep_records else None,
     )
 
 
 def _run(
     policy: Policy, env: MecanumTrackVectorEnv, seeds: tuple[int, ...], deterministic: bool
-) -> tuple[dict[str, NDArray[Any]], tuple[RobotParams, ...]]:
-    """Step every episode to its end; the padded records and the true robots."""
+) -> tuple[dict[str, NDArray[Any]], tuple[EpisodeDraw, ...]]:
+    """Step every episode to its end; the padded records and the episodes' draws."""
     n, size = env.num_envs, env.sim.max_steps + 1
     records: dict[str, NDArray[Any]] = {
         key: np.zeros((n, size, *shape), dtype=INFO_FIELDS[key].dtype) for key, shape in RECORD_FIELDS.items()
@@ -186,7 +193,7 @@ def _run(
     records["length"] = np.ones(n, dtype=np.int64)
     records["terminated"] = np.zeros(n, dtype=bool)
     obs, info = env.reset(seed=list(seeds))
-    robots = tuple(robot for robot in env.sim.robots if robot is not None)  # every row was reset
+    draws = tuple(draw for draw in env.sim.draws if draw is not None)  # every row was reset
     for key in RECORD_FIELDS:
         records[key][:, 0] = info[key]
     active = np.ones(n, dtype=bool)
@@ -216,4 +223,4 @@ def _run(
             rows = active
             if not active.any():
                 break
-    return records, robots
+    return records, draws
