@@ -13,6 +13,7 @@ acts at random during ``learning_starts``, the robot is still driven by the scri
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -42,6 +43,7 @@ __all__ = [
     "ResidualComposition",
     "ResidualSpec",
     "ResidualWrapper",
+    "RuledResidual",
     "compose_action",
     "extend_observation",
     "extended_observation_space",
@@ -333,6 +335,39 @@ class ResidualComposition:
         if self.history.length:
             self.history.record(applied)
         return applied
+
+
+class RuledResidual:
+    """A residual composition driven by a fixed rule of the observation instead of an agent.
+
+    A policy (batched ``predict`` and ``reset``) for :func:`mecanum_gym.evaluate`, to measure what
+    a channel can do before an agent learns to use it: for example a constant time shift.
+
+    :param env: the env (single or vector) the base controller runs on.
+    :param spec: the composition (base controller, scale, channels).
+    :param rule: ``(B, 15)`` observations to ``(B, spec.action_size)`` residual actions.
+    """
+
+    def __init__(
+        self, env: Any, spec: ResidualSpec, rule: Callable[[NDArray[np.float32]], NDArray[np.floating]]
+    ) -> None:
+        self.composition = ResidualComposition(make_base_policy(spec, env), spec)
+        self.rule = rule
+
+    def reset(self) -> None:
+        """Clear the base controller's memory and the history."""
+        self.composition.reset()
+
+    def predict(
+        self,
+        observation: NDArray[np.float32],
+        state: Any = None,
+        episode_start: NDArray[np.bool_] | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float64], Any]:
+        """The applied actions for a batch ``(B, 15)``; ``state`` is passed through."""
+        self.composition.observe(observation, episode_start)
+        return self.composition.compose(self.rule(observation)), state
 
 
 Array = NDArray[np.float32]

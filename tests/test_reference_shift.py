@@ -10,12 +10,13 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from numpy.typing import NDArray
 from stable_baselines3.common.env_util import make_vec_env
 
 import baselines
 from agents import PolicySpec, ResidualSpec, ResidualWrapper, load_policy, make_env, make_model, save_policy
 from agents.policy import action_shape, observation_shape
-from agents.residual import SHIFTED_ENTRIES, ResidualComposition, make_base_policy
+from agents.residual import SHIFTED_ENTRIES, ResidualComposition, RuledResidual, make_base_policy
 from agents.residual_vec import residual_vec_env
 from mecanum_gym.envs.env import MecanumTrackEnv
 from mecanum_gym.envs.vector_env import MecanumTrackVectorEnv
@@ -27,11 +28,16 @@ S2R = {"scenario": "randomized_s2r", "duration": 0.3}
 TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "smc_randomized_s2r.yaml"
 
 
-def test_a_zero_residual_with_a_shift_channel_is_the_base_controller_bit_for_bit() -> None:
-    wrapped = ResidualWrapper(
-        MecanumTrackEnv(**S2R), ResidualSpec(base="smc", scale=0.3, reference_shift=0.02)
-    )
-    assert wrapped.action_space.shape == (7,)
+@pytest.mark.parametrize(
+    ("shifts", "size"), [({"reference_shift": 0.02}, 7), ({"reference_shift": 0.02, "time_shift": 0.02}, 8)]
+)
+def test_a_zero_residual_with_shift_channels_is_the_base_controller_bit_for_bit(
+    shifts: dict[str, float], size: int
+) -> None:
+    spec = ResidualSpec(base="smc", scale=0.3, **shifts)
+    assert spec.action_size == size and action_shape(spec) == (size,)
+    wrapped = ResidualWrapper(MecanumTrackEnv(**S2R), spec)
+    assert wrapped.action_space.shape == (size,)
     bare = MecanumTrackEnv(**S2R)
     base = baselines.make("smc", bare)
     for seed in (1, 2):
@@ -40,7 +46,7 @@ def test_a_zero_residual_with_a_shift_channel_is_the_base_controller_bit_for_bit
         base.reset()
         done = False
         while not done:
-            _, _, terminated, truncated, info = wrapped.step(np.zeros(7, dtype=np.float32))
+            _, _, terminated, truncated, info = wrapped.step(np.zeros(size, dtype=np.float32))
             obs, _, _, _, bare_info = bare.step(base.predict(obs)[0])
             np.testing.assert_array_equal(info["torque_command"], bare_info["torque_command"])
             done = terminated or truncated
@@ -118,26 +124,18 @@ def test_saved_policy_records_the_shift_and_load_policy_rebuilds_it(tmp_path: Pa
     assert PolicySpec.from_dict(description).residual.reference_shift == 0.0
 
 
-class LatencyShift:
+def latency_shift(env: Any, latency: float) -> RuledResidual:
     """The tuned SMC with its reference moved back by the distance travelled in ``latency``."""
+    spec = ResidualSpec(
+        base="smc", base_options=yaml.safe_load(TUNED.read_text()), scale=0.3, reference_shift=0.05
+    )
 
-    def __init__(self, env: Any, latency: float) -> None:
-        spec = ResidualSpec(
-            base="smc", base_options=yaml.safe_load(TUNED.read_text()), scale=0.3, reference_shift=0.05
-        )
-        self.composition = ResidualComposition(make_base_policy(spec, env), spec)
-        self.latency = latency
-
-    def reset(self) -> None:
-        self.composition.reset()
-
-    def predict(
-        self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
-    ) -> Any:
-        self.composition.observe(obs, episode_start)
+    def rule(obs: NDArray[np.float32]) -> NDArray[np.float64]:
         residual = np.zeros((obs.shape[0], 7))
-        residual[:, 4:6] = -self.latency * obs[:, 5:7] / 0.05  # minus the reference velocity x latency
-        return self.composition.compose(residual), state
+        residual[:, 4:6] = -latency * obs[:, 5:7] / 0.05  # minus the reference velocity x latency
+        return residual
+
+    return RuledResidual(env, spec, rule)
 
 
 @pytest.mark.slow
@@ -154,7 +152,7 @@ def test_a_shift_by_the_distance_travelled_in_the_latency_removes_the_latency_er
     seeds = range(3)
 
     def settled(scenario: Any, latency: float) -> float:
-        result = evaluate(lambda env: LatencyShift(env, latency), scenario, seeds)
+        result = evaluate(lambda env: latency_shift(env, latency), scenario, seeds)
         return float(np.mean([episode["settled_rmse"] for episode in result.episodes]))
 
     without, with_latency, shifted = settled(quiet, 0.0), settled(late, 0.0), settled(late, 0.02)
@@ -165,22 +163,6 @@ def test_a_shift_by_the_distance_travelled_in_the_latency_removes_the_latency_er
 # The time-shift channel: the reference moved along its own course.
 
 MPC_TUNED = Path(__file__).parents[1] / "train" / "configs" / "tuned" / "mpc_randomized_s2r.yaml"
-
-
-def test_a_zero_residual_with_a_time_shift_channel_is_the_base_controller_bit_for_bit() -> None:
-    spec = ResidualSpec(base="smc", scale=0.3, reference_shift=0.02, time_shift=0.02)
-    assert spec.action_size == 8 and action_shape(spec) == (8,)
-    wrapped = ResidualWrapper(MecanumTrackEnv(**S2R), spec)
-    bare = MecanumTrackEnv(**S2R)
-    base = baselines.make("smc", bare)
-    wrapped.reset(seed=4)
-    obs, _ = bare.reset(seed=4)
-    done = False
-    while not done:
-        _, _, terminated, truncated, info = wrapped.step(np.zeros(8, dtype=np.float32))
-        obs, _, _, _, bare_info = bare.step(base.predict(obs)[0])
-        np.testing.assert_array_equal(info["torque_command"], bare_info["torque_command"])
-        done = terminated or truncated
 
 
 def test_the_base_controller_sees_the_reference_moved_along_its_course_by_the_time_shift() -> None:
@@ -233,25 +215,17 @@ def test_a_description_saved_before_the_time_shift_has_none() -> None:
     assert restored is not None and restored.time_shift == 0.0 and restored.action_size == 7
 
 
-class TimeShift:
-    """The tuned MPC of ``randomized_s2r`` (latency belief 10 ms) with a constant time shift."""
+def time_shift(env: Any, tau: float) -> RuledResidual:
+    """The tuned MPC of ``randomized_s2r`` (latency belief 10 ms) with a constant time shift ``tau``."""
+    options = yaml.safe_load(MPC_TUNED.read_text())
+    spec = ResidualSpec(base="mpc", base_options=options, scale=0.1, time_shift=0.02)
 
-    def __init__(self, env: Any, tau: float) -> None:
-        options = yaml.safe_load(MPC_TUNED.read_text())
-        spec = ResidualSpec(base="mpc", base_options=options, scale=0.1, time_shift=0.02)
-        self.composition = ResidualComposition(make_base_policy(spec, env), spec)
-        self.tau = tau
-
-    def reset(self) -> None:
-        self.composition.reset()
-
-    def predict(
-        self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
-    ) -> Any:
-        self.composition.observe(obs, episode_start)
+    def rule(obs: NDArray[np.float32]) -> NDArray[np.float64]:
         residual = np.zeros((obs.shape[0], 5))
-        residual[:, 4] = self.tau / 0.02
-        return self.composition.compose(residual), state
+        residual[:, 4] = tau / 0.02
+        return residual
+
+    return RuledResidual(env, spec, rule)
 
 
 @pytest.mark.slow
@@ -271,7 +245,8 @@ def test_a_time_shift_by_the_latency_belief_error_is_worth_the_right_belief() ->
     def settled(policy: Any) -> float:
         return float(evaluate(policy, "randomized_s2r", seeds, effects).summary["settled_rmse"]["mean"])
 
-    unshifted, shifted = settled(lambda env: TimeShift(env, 0.0)), settled(lambda env: TimeShift(env, -0.01))
+    unshifted = settled(lambda env: time_shift(env, 0.0))
+    shifted = settled(lambda env: time_shift(env, -0.01))
     believed = settled(lambda env: baselines.make("mpc", env, **{**options, "model_latency": 0.02}))
     assert shifted < 0.75 * unshifted
     assert shifted < 1.15 * believed
