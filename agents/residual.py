@@ -209,8 +209,9 @@ class ResidualComposition:
     and at any speed, with one number.
 
     :param base: the base controller (batched ``predict`` and ``reset``).
-    :param spec: the composition: its ``scale``, ``observe_base``, ``history`` and
-        ``reference_shift`` (its ``base`` names the controller that :func:`make_base_policy` builds).
+    :param spec: the composition: its ``scale``, ``observe_base``, ``history``,
+        ``reference_shift`` and ``time_shift`` (its ``base`` names the controller that
+        :func:`make_base_policy` builds).
     """
 
     def __init__(self, base: BasePolicy, spec: ResidualSpec) -> None:
